@@ -1,0 +1,53 @@
+"""roadsurf: stochastic road surfaces for vehicle and vehicle-bridge dynamics.
+
+ISO 8608 and other road spectra, 1D profiles, homogeneous isotropic 2D
+surfaces, the semi-analytical cross-PSD and coherence between parallel wheel
+tracks, closed-form coherence fits, and coherent wheel-track profiles.
+
+Conventions: SI units; spatial frequency ``n`` in cycles/m; ``Gd(n)`` is the
+one-sided displacement PSD in m^3; 2D spectra are two-sided in m^4; coherence
+is NOT squared. See the README for the full list.
+
+Note on names: the functions ``surface``, ``coherence`` and ``tracks`` share
+their names with the modules that define them; the functions are bound here
+after the modules are imported, so ``rs.surface(...)`` is always the function
+and ``roadsurf.surface`` as a module is reached with ``import roadsurf.surface``
+or ``from roadsurf.surface import ...``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+# --- public API (each line owned by the module it imports) -------------------
+from .psd import (
+    ISO8608,
+    ISO_BAND,
+    ISO_CLASSES,
+    ISO_N0,
+    Classification,
+    RoadPSD,
+    TabulatedPSD,
+    TwoSlopePSD,
+    classify,
+    estimate_psd,
+    iso_class,
+    psd_from_dict,
+)
+
+_LAZY_MODULES = ("io", "plot", "cli")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'roadsurf' has no attribute {name!r}")
+
+
+__all__ = [
+    "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "RoadPSD",
+    "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class", "psd_from_dict",
+]

@@ -1,0 +1,183 @@
+"""The bridge contract shared by every deck model and every backend.
+
+A bridge is a LINEAR finite-element model reduced to its free degrees of
+freedom (supports already eliminated or represented by springs):
+
+* ``M``, ``K``, ``C``: sparse ``(n_dof, n_dof)`` mass (kg, kg m^2), stiffness
+  (N/m, N m/rad) and damping (N s/m) matrices, symmetric;
+* a deck surface over which wheels run, described by :meth:`Bridge.deck_interpolation`:
+  the vertical displacement (m, positive upwards) at a deck point ``(x, y)`` is
+  ``N(x, y) @ u``, where ``N`` is a sparse row built from the element shape
+  functions; the same row, transposed, distributes a vertical point force
+  (N, positive upwards) to the nodal loads (consistent loads);
+* ``x_start`` / ``x_end`` (m): the deck's longitudinal extent (vehicles travel
+  in +x); ``y_min`` / ``y_max`` (m): its lateral extent (``-inf``/``inf`` for a
+  beam, which has no width);
+* optional :meth:`Bridge.moment_interpolation` for the bending moment (N m, sagging
+  positive) at a deck section.
+
+Backends only use this contract, so beams, plate decks, girder decks and
+matrices imported from other FE programs all run on every backend that
+supports their dimension.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+__all__ = ["Bridge", "rayleigh_coefficients"]
+
+
+def rayleigh_coefficients(f1: float, f2: float, zeta1: float, zeta2: float | None = None
+                          ) -> tuple[float, float]:
+    """Rayleigh coefficients ``(a0, a1)`` with ``C = a0 M + a1 K``.
+
+    The modal damping ratio ``zeta(w) = a0 / (2 w) + a1 w / 2`` equals
+    ``zeta1`` at ``f1`` and ``zeta2`` at ``f2`` (Hz).
+
+    Parameters
+    ----------
+    f1, f2 : float
+        Two distinct frequencies, Hz.
+    zeta1, zeta2 : float
+        Target damping ratios (``zeta2`` defaults to ``zeta1``).
+    """
+    if zeta2 is None:
+        zeta2 = zeta1
+    if not (f1 > 0 and f2 > 0 and f1 != f2):
+        raise ValueError(f"f1 and f2 must be distinct positive frequencies (Hz); got {f1}, {f2}")
+    if zeta1 < 0 or zeta2 < 0:
+        raise ValueError(f"damping ratios must be >= 0; got {zeta1}, {zeta2}")
+    w1, w2 = 2 * math.pi * f1, 2 * math.pi * f2
+    a = np.array([[1 / (2 * w1), w1 / 2], [1 / (2 * w2), w2 / 2]])
+    a0, a1 = np.linalg.solve(a, [zeta1, zeta2])
+    return float(a0), float(a1)
+
+
+@dataclass(eq=False)
+class Bridge:
+    """A linear FE bridge on its free DOFs (see the module docstring).
+
+    Subclasses (beam, plate deck, girder deck, imported matrices) build the
+    matrices and implement :meth:`deck_interpolation`; everything else is
+    derived here.
+
+    Attributes
+    ----------
+    M, K, C : scipy.sparse.csr_matrix, shape (n_dof, n_dof)
+        Mass, stiffness and damping on the free DOFs.
+    x_start, x_end : float
+        Longitudinal extent of the deck, m.
+    y_min, y_max : float
+        Lateral extent of the deck, m (``-inf``/``inf`` for a beam).
+    name : str
+        Human-readable description.
+    dimension : int
+        1 for a beam (vertical plane only), 2 for a deck with width.
+    """
+
+    M: sp.csr_matrix
+    K: sp.csr_matrix
+    C: sp.csr_matrix
+    x_start: float
+    x_end: float
+    y_min: float = -math.inf
+    y_max: float = math.inf
+    name: str = "bridge"
+    dimension: int = 1
+
+    @property
+    def n_dof(self) -> int:
+        """Number of free degrees of freedom."""
+        return self.K.shape[0]
+
+    @property
+    def length(self) -> float:
+        """Deck length ``x_end - x_start``, m."""
+        return self.x_end - self.x_start
+
+    # --- to be provided by subclasses ---------------------------------------
+    def deck_interpolation(self, x: np.ndarray, y: np.ndarray) -> sp.csr_matrix:
+        """Sparse interpolation rows for the vertical deck displacement.
+
+        Parameters
+        ----------
+        x, y : ndarray, shape (m,)
+            Deck points, m (``y`` is ignored by beams).
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix, shape (m, n_dof)
+            Row ``i`` maps the DOF vector to the vertical displacement (m,
+            positive up) at point ``i``; points off the deck give zero rows.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not define a deck surface")
+
+    def moment_interpolation(self, x: np.ndarray) -> sp.csr_matrix:
+        """Sparse rows mapping the DOF vector to the bending moment (N m, sagging +)
+        at sections ``x`` (m), shape (m, n_dof). Optional."""
+        raise NotImplementedError(f"{type(self).__name__} does not provide bending moments")
+
+    @property
+    def has_moments(self) -> bool:
+        """Whether :meth:`moment_interpolation` is available."""
+        return type(self).moment_interpolation is not Bridge.moment_interpolation
+
+    # --- derived ---------------------------------------------------------------
+    def eigen(self, k: int = 6) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest ``k`` natural frequencies and mass-normalised mode shapes.
+
+        Shift-invert Lanczos (:func:`scipy.sparse.linalg.eigsh`, sigma = 0) for
+        large models, dense :func:`scipy.linalg.eigh` for small ones.
+
+        Returns
+        -------
+        f_hz : ndarray, shape (k,)
+            Natural frequencies, Hz, ascending.
+        shapes : ndarray, shape (n_dof, k)
+            Mode shapes with ``shapes.T @ M @ shapes = I``.
+        """
+        n = self.n_dof
+        if not (isinstance(k, (int, np.integer)) and 1 <= k <= n):
+            raise ValueError(f"k must be an integer in [1, {n}]; got {k!r}")
+        if n <= 400 or k >= n - 1:
+            import scipy.linalg as sla
+            lam, vec = sla.eigh(self.K.toarray(), self.M.toarray(), subset_by_index=[0, k - 1])
+        else:
+            lam, vec = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=0.0, which="LM")
+            order = np.argsort(lam)
+            lam, vec = lam[order], vec[:, order]
+        lam = np.clip(lam, 0.0, None)
+        # normalise to unit modal mass
+        mm = np.einsum("ij,ij->j", vec, self.M @ vec)
+        vec = vec / np.sqrt(mm)
+        return np.sqrt(lam) / (2 * math.pi), vec
+
+    def static(self, load: np.ndarray) -> np.ndarray:
+        """Static displacement ``K^-1 load`` (m, rad) for a load vector (N, N m)
+        of shape (n_dof,) or (n_dof, k)."""
+        load = np.asarray(load, dtype=float)
+        if load.shape[0] != self.n_dof:
+            raise ValueError(f"load must have {self.n_dof} rows; got shape {load.shape}")
+        return spla.splu(self.K.tocsc()).solve(load)
+
+    def point_load(self, x: float, y: float = 0.0, force: float = 1.0) -> np.ndarray:
+        """Consistent nodal load vector (N) of a vertical force ``force`` (N, up +)
+        at deck point ``(x, y)`` (m)."""
+        row = self.deck_interpolation(np.atleast_1d(float(x)), np.atleast_1d(float(y)))
+        return np.asarray(row.T.toarray()).ravel() * force
+
+    def with_rayleigh_damping(self, zeta: float | tuple[float, float] = 0.02,
+                              modes: tuple[int, int] = (1, 2)) -> Bridge:
+        """Set ``C`` to Rayleigh damping with ratio(s) ``zeta`` at two modes
+        (1-based indices ``modes``, default the first two) and return ``self``."""
+        z1, z2 = (zeta, zeta) if np.isscalar(zeta) else zeta
+        f, _ = self.eigen(max(modes))
+        a0, a1 = rayleigh_coefficients(f[modes[0] - 1], f[modes[1] - 1], z1, z2)
+        self.C = (a0 * self.M + a1 * self.K).tocsr()
+        return self
