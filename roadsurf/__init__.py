@@ -37,6 +37,7 @@ from .psd import (
     iso_class,
     psd_from_dict,
 )
+from .isotropic import IsotropicSpectrum, isotropic_spectrum
 
 _LAZY_MODULES = ("io", "plot", "cli")
 
@@ -50,4 +51,5 @@ def __getattr__(name: str) -> Any:
 __all__ = [
     "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "RoadPSD",
     "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class", "psd_from_dict",
+    "IsotropicSpectrum", "isotropic_spectrum",
 ]

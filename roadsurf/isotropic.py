@@ -1,0 +1,525 @@
+"""Isotropic 2D spectrum of a road whose every straight line has a given 1D PSD.
+
+For a homogeneous isotropic surface with two-sided 2D spectrum ``S2r(|k|)``
+(m^4, wavenumbers in cycles/m), every straight line has the one-sided PSD
+
+    Gd(n) = 2 * integral_{-inf}^{inf} S2r(sqrt(n^2 + m^2)) dm
+          = 4 * integral_n^inf S2r(k) k / sqrt(k^2 - n^2) dk,
+
+i.e. ``Gd / 2`` is the Abel transform of ``S2r``. The inverse Abel transform
+gives the 2D spectrum from the 1D one:
+
+    S2r(k) = -1/(2 pi) * integral_k^inf Gd'(n) / sqrt(n^2 - k^2) dn.
+
+Band limits (the treatment used here)
+-------------------------------------
+A band-limited ``Gd`` (zero outside ``[n_min, n_max]``) jumps at both ends.
+
+* The jump DOWN at ``n_max`` contributes ``+Gd(n_max-) / (2 pi sqrt(n_max^2 - k^2))``
+  for ``k < n_max``: a positive, integrable inverse-square-root singularity.
+  ``S2r = 0`` for ``k >= n_max``.
+* The jump UP at ``n_min`` would contribute a negative term below ``n_min``
+  (no non-negative 2D spectrum has a line PSD that vanishes below ``n_min``).
+  We take the exact inverse transform for ``k >= n_min`` and set ``S2r = 0``
+  for ``k < n_min``. The forward transform at ``n >= n_min`` uses only
+  ``k >= n``, so the line PSD equals ``Gd`` EXACTLY on ``[n_min, n_max]``, is 0
+  above ``n_max``, and is positive below ``n_min`` (leakage):
+
+      Gd_line(n) = (2/pi) sqrt(n_min^2 - n^2) *
+                   integral_{n_min}^{n_max} Gd(n') n' / ((n'^2 - n^2) sqrt(n'^2 - n_min^2)) dn'
+
+  for ``n < n_min``. The 2D (= any line's total) variance is
+
+      V2 = integral_{n_min}^{n_max} Gd(n) n / sqrt(n^2 - n_min^2) dn,
+
+  larger than the band variance ``integral Gd dn`` by the leakage. For a
+  ``w = 2`` power law with ``n_max >> n_min`` the leakage tends to
+  ``pi/2 - 1 = 57 %`` of the band variance, all of it at wavelengths longer
+  than ``1/n_min`` (91 m for ISO's band); see :attr:`IsotropicSpectrum.leakage_variance`.
+
+Closed forms
+------------
+Every supported spectrum is reduced to a piecewise power law
+``Gd = c_i n^-w_i`` on segments ``[a_i, b_i]`` (exact for ISO 8608, two-slope
+and log-log tabulated spectra; a generic :class:`~roadsurf.psd.RoadPSD`
+subclass is tabulated at 1025 log-spaced points). Each segment contributes
+
+    w_i c_i / (2 pi) k^-(w_i+1) * integral_{max(a_i,k)/k}^{b_i/k} u^-(w_i+1) / sqrt(u^2 - 1) du
+
+and ``integral u^-q / sqrt(u^2-1) du = 1/2 * integral t^(q/2-1) (1-t)^(-1/2) dt``
+(``t = u^-2``) is an incomplete beta function (scipy ``betainc``); where
+``q <= 0`` (a segment rising faster than ``n^1``) the same integral is done by
+48-point Gauss-Legendre in ``s = acosh(u)`` (smooth integrand). Kinks between
+segments need no extra term (``Gd`` is continuous there). For the unbounded
+power law ``C n^-w`` this gives the exact
+``S2r = C Gamma((w+1)/2) / (2 sqrt(pi) Gamma(w/2)) k^-(w+1)``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import integrate, special
+
+from .psd import RoadPSD, TabulatedPSD, TwoSlopePSD
+
+__all__ = ["IsotropicSpectrum", "isotropic_spectrum"]
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(48)
+
+
+def _u_int(q: np.ndarray, u1: np.ndarray, u2: np.ndarray) -> np.ndarray:
+    """``integral_{u1}^{u2} u^-q / sqrt(u^2 - 1) du`` for ``1 <= u1 <= u2 <= inf``.
+
+    Broadcasts. Uses the incomplete beta function for ``q > 0`` and
+    Gauss-Legendre in ``s = acosh(u)`` for ``q <= 0`` (then ``u2`` must be finite).
+    """
+    q, u1, u2 = np.broadcast_arrays(np.asarray(q, float), np.asarray(u1, float),
+                                    np.asarray(u2, float))
+    out = np.zeros(q.shape)
+    pos = q > 0
+    if np.any(pos):
+        a = 0.5 * q[pos]
+        t_hi = 1.0 / u1[pos] ** 2  # u1 -> t_hi (u and t run in opposite directions)
+        with np.errstate(divide="ignore"):
+            t_lo = np.where(np.isinf(u2[pos]), 0.0, 1.0 / u2[pos] ** 2)
+        b = special.beta(a, 0.5)
+        # betaincc near t = 1 (where the singular sqrt(1-t) lives) keeps relative accuracy
+        upper = t_lo >= 0.5
+        d = np.where(upper,
+                     special.betaincc(a, 0.5, t_lo) - special.betaincc(a, 0.5, t_hi),
+                     special.betainc(a, 0.5, t_hi) - special.betainc(a, 0.5, t_lo))
+        out[pos] = 0.5 * b * d
+    neg = ~pos
+    if np.any(neg):
+        if np.any(np.isinf(u2[neg])):
+            raise ValueError("a segment rising faster than n^1 cannot extend to n_max = inf")
+        s1 = np.arccosh(u1[neg])[..., None]
+        s2 = np.arccosh(u2[neg])[..., None]
+        s = 0.5 * (s2 + s1) + 0.5 * (s2 - s1) * _GL_X
+        f = np.cosh(s) ** (-q[neg][..., None])
+        out[neg] = 0.5 * (s2[..., 0] - s1[..., 0]) * (f @ _GL_W)
+    return out
+
+
+def _segments(psd: RoadPSD) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Piecewise power-law description ``Gd = c n^-w`` on ``[a, b]`` covering the band."""
+    lo, hi = psd.n_min, psd.n_max
+    pl = psd.power_law()
+    if pl is not None:
+        c, w = pl
+        return (np.array([lo]), np.array([hi]), np.array([c]), np.array([w]))
+    if isinstance(psd, TwoSlopePSD):
+        knots = [lo, psd.n0, hi]
+    elif isinstance(psd, TabulatedPSD):
+        inner = psd.n_table[(psd.n_table > lo) & (psd.n_table < hi)]
+        knots = [lo, *inner.tolist(), hi]
+    else:
+        if not psd.bounded:
+            raise ValueError(
+                f"psd: a generic {type(psd).__name__} must be band-limited (0 < n_min, "
+                f"n_max < inf) to build its isotropic spectrum; got band {psd.band}"
+            )
+        knots = np.geomspace(lo, hi, 1025).tolist()
+    knots = np.asarray(knots, dtype=float)
+    if math.isinf(hi) or lo == 0:
+        # Two-slope with an open end: the open segments are exact power laws.
+        if not isinstance(psd, TwoSlopePSD):
+            raise ValueError(f"psd: unbounded band {psd.band} is only supported for power laws")
+    a, b = knots[:-1], knots[1:]
+    w = np.empty(a.size)
+    c = np.empty(a.size)
+    for i, (ai, bi) in enumerate(zip(a, b)):
+        if isinstance(psd, TwoSlopePSD):
+            wi = psd.w1 if bi <= psd.n0 else psd.w2
+            ci = psd.gd0 * psd.n0**wi
+        else:
+            ga, gb = psd._shape(np.array([ai, bi]))
+            wi = -math.log(gb / ga) / math.log(bi / ai)
+            ci = ga * ai**wi
+        w[i], c[i] = wi, ci
+    return a, b, c, w
+
+
+@dataclass(frozen=True, eq=False)
+class IsotropicSpectrum:
+    """Isotropic two-sided 2D spectrum ``S2r(|k|)`` (m^4) of a road spectrum.
+
+    Build it with :func:`isotropic_spectrum`. Calling it, ``S2r(kappa)``,
+    returns the spectral density at ``kappa = |k|`` (cycles/m), zero for
+    ``kappa < n_min`` and ``kappa >= n_max`` (see the module docstring for the
+    band-limit treatment and the integrable singularity at ``n_max``).
+
+    Attributes
+    ----------
+    psd : RoadPSD
+        The 1D spectrum every straight line reproduces on its band.
+    n_min, n_max : float
+        Band, cycles/m.
+    edge : float
+        ``Gd(n_max-)`` (m^3), the weight of the edge singularity
+        ``edge / (2 pi sqrt(n_max^2 - k^2))``; 0 when ``n_max = inf``.
+    """
+
+    psd: RoadPSD
+    n_min: float
+    n_max: float
+    edge: float
+    _a: np.ndarray
+    _b: np.ndarray
+    _c: np.ndarray
+    _w: np.ndarray
+
+    # ------------------------------------------------------------------ density
+    def __call__(self, kappa: Any) -> np.ndarray:
+        """``S2r(kappa)``, m^4 (two-sided over the plane).
+
+        Parameters
+        ----------
+        kappa : array_like
+            Radial wavenumber ``|k|``, cycles/m (any shape, ``>= 0``).
+
+        Returns
+        -------
+        ndarray, same shape as ``kappa``
+        """
+        k = np.asarray(kappa, dtype=float)
+        if np.any(np.isnan(k)) or np.any(k < 0):
+            raise ValueError("kappa must be >= 0 and not NaN (radial wavenumber, cycles/m)")
+        out = np.zeros(k.shape)
+        inside = (k >= self.n_min) & (k < self.n_max) & (k > 0)
+        if np.any(inside):
+            out[inside] = self._density(k[inside])
+        return out
+
+    def _density(self, k: np.ndarray) -> np.ndarray:
+        """Density for ``n_min <= k < n_max``, ``k > 0`` (1-D array)."""
+        kk = k[:, None]
+        a, b, c, w = self._a, self._b, self._c, self._w
+        active = b > kk
+        u1 = np.maximum(a, kk) / kk
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u2 = np.where(np.isinf(b), np.inf, b / kk)
+        u1 = np.where(active, u1, 1.0)
+        u2 = np.where(active, u2, 1.0)
+        seg = _u_int(w + 1.0, u1, u2) * np.where(active, w * c * kk ** (-(w + 1.0)), 0.0)
+        s = seg.sum(axis=1) / (2.0 * math.pi)
+        if self.edge > 0:
+            s = s + self.edge / (2.0 * math.pi * np.sqrt((self.n_max - k) * (self.n_max + k)))
+        return s
+
+    s2r = __call__
+
+    def radial_density(self, kappa: Any) -> np.ndarray:
+        """Variance per unit radial wavenumber ``2 pi kappa S2r(kappa)``, m^2 / (cycles/m).
+
+        Integrable singularity ``~ edge / sqrt(2 (n_max - kappa) / n_max)`` at ``n_max``.
+        """
+        k = np.asarray(kappa, dtype=float)
+        return 2.0 * math.pi * k * self(k)
+
+    # ------------------------------------------------------------------ variance
+    def _a_int(self, kk: np.ndarray) -> np.ndarray:
+        """``A(K) = integral_K^{n_max} Gd(n) n / sqrt(n^2 - K^2) dn`` for K in the band."""
+        kk = np.asarray(kk, dtype=float)[..., None]
+        a, b, c, w = self._a, self._b, self._c, self._w
+        active = b > kk
+        u1 = np.where(active, np.maximum(a, kk) / kk, 1.0)
+        u2 = np.where(active, b / kk, 1.0)
+        seg = _u_int(w - 1.0, u1, u2) * np.where(active, c * kk ** (1.0 - w), 0.0)
+        return seg.sum(axis=-1)
+
+    def _require_bounded(self, what: str) -> None:
+        if not (self.n_min > 0 and math.isfinite(self.n_max)):
+            raise ValueError(
+                f"{what} needs a band-limited spectrum (0 < n_min, n_max < inf); "
+                f"got band [{self.n_min}, {self.n_max}] cycles/m"
+            )
+
+    @property
+    def variance(self) -> float:
+        """Total 2D variance ``double integral S2 dk1 dk2``, m^2.
+
+        ``= integral_{n_min}^{n_max} Gd(n) n / sqrt(n^2 - n_min^2) dn``: the band
+        variance of ``Gd`` plus :attr:`leakage_variance`. Also the variance of
+        every straight line of the surface.
+        """
+        self._require_bounded("variance")
+        return float(self._a_int(np.array(self.n_min)))
+
+    @property
+    def band_variance(self) -> float:
+        """``integral_{n_min}^{n_max} Gd dn``, m^2 (the 1D spectrum's variance)."""
+        return float(self.psd.variance())
+
+    @property
+    def leakage_variance(self) -> float:
+        """Extra line variance below ``n_min`` caused by the cut, m^2 (>= 0)."""
+        return self.variance - self.band_variance
+
+    def radial_cdf(self, kappa: Any) -> np.ndarray:
+        """Cumulative 2D variance inside radius ``kappa``, m^2.
+
+        ``P(K) = integral_0^K 2 pi k S2r(k) dk = A(n_min) - A(K)`` with
+        ``A(K) = integral_K^{n_max} Gd(n) n / sqrt(n^2 - K^2) dn`` (derived by
+        swapping the integration order and integrating by parts; the edge
+        singularity cancels exactly, so ``P`` is computed in closed form per
+        power-law segment, no singular quadrature). ``P = 0`` below ``n_min``,
+        ``P = variance`` above ``n_max``.
+        """
+        self._require_bounded("radial_cdf")
+        k = np.asarray(kappa, dtype=float)
+        if np.any(np.isnan(k)):
+            raise ValueError("kappa must not contain NaN (cycles/m)")
+        out = np.where(k >= self.n_max, self.variance, 0.0)
+        inside = (k > self.n_min) & (k < self.n_max)
+        if np.any(inside):
+            out = np.array(out, dtype=float)
+            out[inside] = self.variance - self._a_int(k[inside])
+        return out
+
+    def radial_ppf(self, q: Any) -> np.ndarray:
+        """Inverse of the normalised radial CDF: radius ``kappa`` (cycles/m) with
+        ``radial_cdf(kappa) / variance = q``.
+
+        For sampling wavenumber magnitudes in the randomization method
+        (``kappa = radial_ppf(U)``, ``U ~ uniform(0, 1)``; draw the direction
+        uniformly). Monotone piecewise-linear interpolation on a 6000-point
+        table graded towards both band ends (where ``P`` behaves like
+        ``(k - n_min)`` and ``sqrt(n_max - k)``: in the ``q`` variable the
+        inverse is smooth); relative accuracy of ``P(ppf(q))`` about 1e-7
+        (checked in the tests).
+
+        Parameters
+        ----------
+        q : array_like
+            Probabilities in ``[0, 1]``.
+        """
+        qa = np.asarray(q, dtype=float)
+        if np.any(~np.isfinite(qa)) or np.any(qa < 0) or np.any(qa > 1):
+            raise ValueError("q must contain probabilities in [0, 1]")
+        qt, kt = self._ppf_table()
+        return np.interp(qa, qt, kt)
+
+    def _ppf_table(self) -> tuple[np.ndarray, np.ndarray]:
+        cached = self.__dict__.get("_ppf_cache")
+        if cached is not None:
+            return cached
+        self._require_bounded("radial_ppf")
+        lo, hi = self.n_min, self.n_max
+        s = np.linspace(0.0, 1.0, 2001)
+        k = np.concatenate([
+            np.geomspace(lo, hi, 2001),
+            lo + (hi - lo) * 0.5 * s**2,                     # graded at n_min
+            hi - (hi - lo) * 0.5 * s**2,                     # graded at n_max (sqrt law)
+            self._a[1:],
+        ])
+        k = np.unique(np.clip(k, lo, hi))
+        p = self.radial_cdf(k) / self.variance
+        p[0], p[-1] = 0.0, 1.0
+        p = np.maximum.accumulate(p)
+        object.__setattr__(self, "_ppf_cache", (p, k))
+        return p, k
+
+    # ------------------------------------------------------------------ lines
+    def line_psd(self, n: Any) -> np.ndarray:
+        """One-sided PSD of any straight line of the surface, m^3.
+
+        Equal to ``Gd(n)`` on ``[n_min, n_max]`` (exactly, by construction), 0
+        above ``n_max``, and the leakage
+        ``(2/pi) sqrt(n_min^2-n^2) integral Gd(n') n' / ((n'^2-n^2) sqrt(n'^2-n_min^2)) dn'``
+        below ``n_min`` (adaptive quadrature in ``n' = n_min cosh t``, relative
+        accuracy ~1e-10).
+
+        Parameters
+        ----------
+        n : array_like
+            Spatial frequency, cycles/m (``|n|`` is used).
+        """
+        na = np.abs(np.asarray(n, dtype=float))
+        out = np.array(self.psd(na), dtype=float)
+        below = na < self.n_min
+        if np.any(below):
+            self._require_bounded("line_psd below n_min")
+            vals = [self._leak(float(v)) for v in na[below]]
+            out[below] = vals
+        return out
+
+    def _leak(self, n: float) -> float:
+        nm = self.n_min
+        t_max = math.acosh(self.n_max / nm)
+        pts = [math.acosh(ai / nm) for ai in self._a[1:]]
+
+        def f(t: float) -> float:
+            x = nm * math.cosh(t)
+            den = nm * nm * math.sinh(t) ** 2 + (nm * nm - n * n)
+            return float(self.psd._shape(np.array([x]))[0]) * x / den
+
+        val, _ = integrate.quad(f, 0.0, t_max, points=pts or None, limit=400,
+                                epsabs=0.0, epsrel=1e-11)
+        return 2.0 / math.pi * math.sqrt(nm * nm - n * n) * val
+
+    # ------------------------------------------------------------------ grids
+    def cell_integral(self, k1_edges: Any, k2_edges: Any, *, nodes: int = 8) -> np.ndarray:
+        """Integral of ``S2r(|k|)`` over each rectangle of a wavenumber grid, m^2.
+
+        For grid (FFT) synthesis: the variance carried by each cell, with the
+        cut at ``n_min`` and the singular ring at ``n_max`` INTEGRATED rather
+        than point-sampled. In polar form the cell integral is
+        ``integral frac(k) dP(k)``, where ``P`` is :meth:`radial_cdf` and
+        ``frac(k)`` the fraction of the circle of radius ``k`` inside the cell
+        (closed form by inclusion-exclusion of quadrant arcs). The integral is
+        done in the variable ``u = P(k)`` (which absorbs the singularity and the
+        jump) by ``nodes``-point Gauss-Legendre on the pieces between the
+        cell's corner and tangent radii, with ``u = u_a + (u_b - u_a) s^2`` at
+        each piece's lower end (where ``frac`` has its square-root behaviour).
+
+        Parameters
+        ----------
+        k1_edges : array_like, shape (n1 + 1,)
+            Increasing cell edges along ``k1`` (longitudinal), cycles/m.
+        k2_edges : array_like, shape (n2 + 1,)
+            Increasing cell edges along ``k2`` (lateral), cycles/m.
+        nodes : int, default 8
+            Gauss-Legendre nodes per piece.
+
+        Returns
+        -------
+        ndarray, shape (n2, n1)
+            ``integral_cell S2 dk1 dk2``, m^2. The sum over a grid covering the
+            disc ``|k| <= n_max`` equals :attr:`variance`.
+        """
+        self._require_bounded("cell_integral")
+        e1 = np.asarray(k1_edges, dtype=float)
+        e2 = np.asarray(k2_edges, dtype=float)
+        for name, e in (("k1_edges", e1), ("k2_edges", e2)):
+            if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)) or np.any(np.diff(e) <= 0):
+                raise ValueError(f"{name} must be a 1-D strictly increasing finite array "
+                                 f"of >= 2 edges (cycles/m)")
+        if not (isinstance(nodes, (int, np.integer)) and nodes >= 1):
+            raise ValueError(f"nodes must be a positive integer; got {nodes!r}")
+        x0, y0 = np.meshgrid(e1[:-1], e2[:-1])
+        x1, y1 = np.meshgrid(e1[1:], e2[1:])
+        x0, x1, y0, y1 = (v.ravel() for v in (x0, x1, y0, y1))
+        # radial range of each cell
+        dxn = np.where((x0 <= 0) & (x1 >= 0), 0.0, np.minimum(np.abs(x0), np.abs(x1)))
+        dyn = np.where((y0 <= 0) & (y1 >= 0), 0.0, np.minimum(np.abs(y0), np.abs(y1)))
+        r_lo = np.hypot(dxn, dyn)
+        r_hi = np.hypot(np.maximum(np.abs(x0), np.abs(x1)), np.maximum(np.abs(y0), np.abs(y1)))
+        lo = np.maximum(r_lo, self.n_min)
+        hi = np.minimum(r_hi, self.n_max)
+        out = np.zeros(x0.size)
+        act = np.flatnonzero(hi > lo)
+        if act.size == 0:
+            return out.reshape(e2.size - 1, e1.size - 1)
+        x0, x1, y0, y1, lo, hi = (v[act] for v in (x0, x1, y0, y1, lo, hi))
+        # break radii: corners and tangent points on the axes
+        inf = np.full(act.size, np.inf)
+        sx = (y0 <= 0) & (y1 >= 0)
+        sy = (x0 <= 0) & (x1 >= 0)
+        br = np.stack([
+            np.hypot(x0, y0), np.hypot(x0, y1), np.hypot(x1, y0), np.hypot(x1, y1),
+            np.where(sx, np.abs(x0), inf), np.where(sx, np.abs(x1), inf),
+            np.where(sy, np.abs(y0), inf), np.where(sy, np.abs(y1), inf),
+        ], axis=1)
+        br = np.clip(br, lo[:, None], hi[:, None])
+        br = np.sort(np.concatenate([lo[:, None], br, hi[:, None]], axis=1), axis=1)
+        ub = self.radial_cdf(br)  # (m, 10)
+        ua, ue = ub[:, :-1], ub[:, 1:]
+        gx, gw = np.polynomial.legendre.leggauss(int(nodes))
+        s = 0.5 * (gx + 1.0)
+        ws = 0.5 * gw
+        du = (ue - ua)[..., None]
+        u = ua[..., None] + du * s**2
+        wts = du * 2.0 * s * ws
+        k = self._ppf_abs(u)
+        fr = _arc_fraction(k, x0[:, None, None], x1[:, None, None],
+                           y0[:, None, None], y1[:, None, None])
+        out[act] = np.sum(fr * wts, axis=(1, 2))
+        return out.reshape(e2.size - 1, e1.size - 1)
+
+    def cell_average(self, k1_edges: Any, k2_edges: Any, *, nodes: int = 8) -> np.ndarray:
+        """Mean of ``S2r`` over each grid cell, m^4: :meth:`cell_integral` / cell area.
+
+        Returns
+        -------
+        ndarray, shape (len(k2_edges) - 1, len(k1_edges) - 1)
+        """
+        ci = self.cell_integral(k1_edges, k2_edges, nodes=nodes)
+        area = np.outer(np.diff(np.asarray(k2_edges, float)), np.diff(np.asarray(k1_edges, float)))
+        return ci / area
+
+    def _ppf_abs(self, u: np.ndarray) -> np.ndarray:
+        qt, kt = self._ppf_table()
+        return np.interp(u / self.variance, qt, kt)
+
+
+def _arc_fraction(k: np.ndarray, x0: np.ndarray, x1: np.ndarray, y0: np.ndarray,
+                  y1: np.ndarray) -> np.ndarray:
+    """Fraction of the circle of radius ``k`` inside ``[x0, x1] x [y0, y1]`` (broadcasts)."""
+
+    def quad_arc(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        # measure of {theta: k cos(theta) <= x, k sin(theta) <= y}
+        cx = np.clip(x / k, -1.0, 1.0)
+        sy = np.clip(y / k, -1.0, 1.0)
+        a1 = np.arccos(cx)
+        b1 = 2.0 * math.pi - a1
+        a2 = math.pi - np.arcsin(sy)
+        b2 = 2.0 * math.pi + np.arcsin(sy)
+        o1 = np.maximum(0.0, np.minimum(b1, b2) - np.maximum(a1, a2))
+        o2 = np.maximum(0.0, np.minimum(b1, b2 - 2 * math.pi) - np.maximum(a1, a2 - 2 * math.pi))
+        return o1 + o2
+
+    m = quad_arc(x1, y1) - quad_arc(x0, y1) - quad_arc(x1, y0) + quad_arc(x0, y0)
+    return np.clip(m, 0.0, None) / (2.0 * math.pi)
+
+
+def isotropic_spectrum(psd: RoadPSD) -> IsotropicSpectrum:
+    """Isotropic 2D spectrum whose straight lines reproduce ``psd`` on its band.
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        One-sided 1D spectrum (ISO 8608, two-slope, tabulated or any
+        band-limited subclass). Unbounded bands (``n_min = 0`` and/or
+        ``n_max = inf``) are allowed for power laws and two-slope spectra.
+
+    Returns
+    -------
+    IsotropicSpectrum
+        Callable ``S2r(kappa)`` (m^4) with radial CDF / inverse CDF, grid-cell
+        integrals, the line PSD and the leakage variance.
+
+    Warns
+    -----
+    RuntimeWarning
+        If the spectrum rises faster than ``n^0`` somewhere and ``S2r`` comes out
+        negative on a check grid (such a ``Gd`` is not the line spectrum of any
+        isotropic surface; the negative values are kept, not clipped).
+
+    Examples
+    --------
+    >>> import roadsurf as rs
+    >>> s2 = rs.isotropic_spectrum(rs.ISO8608("C", n_min=0.0, n_max=float("inf")))
+    >>> round(float(s2(0.1)) / (256e-6 * 0.01 * 0.1**-3 / 4), 6)  # w=2: C/(4 k^3)
+    1.0
+    """
+    if not isinstance(psd, RoadPSD):
+        raise ValueError(f"psd must be a roadsurf RoadPSD; got {type(psd).__name__}")
+    a, b, c, w = _segments(psd)
+    edge = 0.0 if math.isinf(psd.n_max) else float(psd(np.array([psd.n_max]))[0])
+    iso = IsotropicSpectrum(psd=psd, n_min=psd.n_min, n_max=psd.n_max, edge=edge,
+                            _a=a, _b=b, _c=c, _w=w)
+    if np.any(w < 0) and psd.bounded:
+        kk = np.geomspace(psd.n_min, psd.n_max, 400)[:-1]
+        smin = float(np.min(iso(kk)))
+        if smin < 0:
+            warnings.warn(f"psd rises with n somewhere: S2r is negative (min {smin:.3g} m^4); "
+                          "it is not the line spectrum of an isotropic surface",
+                          RuntimeWarning, stacklevel=2)
+    return iso
+
