@@ -23,6 +23,7 @@ from typing import Any
 __version__ = "0.1.0"
 
 # --- public API (each line owned by the module it imports) -------------------
+from .isotropic import IsotropicSpectrum, isotropic_spectrum
 from .psd import (
     ISO8608,
     ISO_BAND,
@@ -37,7 +38,6 @@ from .psd import (
     iso_class,
     psd_from_dict,
 )
-from .isotropic import IsotropicSpectrum, isotropic_spectrum
 
 _LAZY_MODULES = ("io", "plot", "cli")
 
@@ -49,7 +49,7 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = [
-    "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "RoadPSD",
-    "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class", "psd_from_dict",
-    "IsotropicSpectrum", "isotropic_spectrum",
+    "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "IsotropicSpectrum",
+    "RoadPSD", "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class",
+    "isotropic_spectrum", "psd_from_dict",
 ]
