@@ -1,0 +1,571 @@
+"""Deck bridges: plate slabs and girder decks on structured rectangular meshes.
+
+:func:`slab` builds a Reissner-Mindlin plate deck (MITC4, 3 DOFs per node);
+:func:`girder_deck` a flat-shell deck (MITC4 + membrane, 6 DOFs per node)
+acting compositely with frame girders hung below it on rigid offsets, with
+optional diaphragms at the supports. Both return a :class:`DeckBridge`, a
+:class:`~vbi_backends.bridges.base.Bridge` whose deck surface is the plate
+mid-surface: ``deck_interpolation(x, y)`` uses the bilinear element shape
+functions of ``w``, so the same rows give the deck displacement under a wheel
+and distribute the wheel force consistently.
+
+Mesh: nodes on a tensor grid ``x_nodes`` x ``y_nodes`` (``x`` from 0 to the
+total length, support stations on grid lines; ``y`` from ``-width/2`` to
+``width/2``), node ``k = j * nx_nodes + i``. Element assembly is vectorised
+(stacked element matrices, one COO -> CSR conversion).
+
+Bending moment (:meth:`DeckBridge.moment_interpolation`): the TOTAL
+longitudinal sagging moment carried by the cross-section at ``x`` about the
+deck mid-surface, ``M(x) = -int m_xx dy - sum_g My_g + sum_g e_g N_g`` (plate
+moment resultants integrated over the width, plus each girder's own bending
+moment and its axial force times its depth ``e_g`` below the deck). It is
+evaluated at the centre of every element column (where the bilinear
+elements' curvature is most accurate); at a point ``x`` of column ``k`` it is
+the straight line through the centre of ``k`` and of the neighbouring column
+on the side AWAY from the nearest node (averaged over both sides exactly at a
+node). This reconstruction is second order where the moment is smooth and
+exact for a moment diagram that is linear on each side of a node, so the
+peaks over supports and under nodal point loads are not blunted.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from roadsurf._validation import check_in, check_positive
+
+from .base import Bridge
+from .frame import FrameSection, frame3d, frame_section_rows
+from .plate import MITC4, _plane_stress, flat_shell
+
+__all__ = ["DeckBridge", "girder_deck", "slab"]
+
+
+@dataclass(eq=False)
+class DeckBridge(Bridge):
+    """A plate or shell deck on a structured mesh (see the module docstring).
+
+    Extra attributes (beyond :class:`~vbi_backends.bridges.base.Bridge`)
+    ---------------------------------------------------------------------
+    x_nodes, y_nodes : ndarray
+        Grid lines of the mesh, m.
+    dofs_per_node : int
+        3 (plate: ``w, theta_x, theta_y``) or 6 (shell: ``u, v, w, theta_x,
+        theta_y, theta_z``).
+    free_index : ndarray of int, shape (n_nodes * dofs_per_node,)
+        Free-DOF number of every mesh DOF, -1 for constrained ones.
+    spans : tuple of float
+        Span lengths, m; the supports are at their cumulative stations.
+    """
+
+    x_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    y_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    dofs_per_node: int = 3
+    free_index: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    spans: tuple = ()
+    moment_centres: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    moment_rows: sp.csr_matrix | None = None
+    equivalent_EI: float = math.nan
+    mass_per_length: float = math.nan
+    dimension: int = 2
+
+    @property
+    def w_position(self) -> int:
+        """Position of ``w`` among a node's DOFs."""
+        return 0 if self.dofs_per_node == 3 else 2
+
+    @property
+    def support_stations(self) -> np.ndarray:
+        """Support stations ``x`` (m), shape (n_spans + 1,)."""
+        return self.x_start + np.concatenate([[0.0], np.cumsum(self.spans)])
+
+    @property
+    def element_size(self) -> tuple[float, float]:
+        """Largest element size ``(dx, dy)``, m."""
+        return float(np.max(np.diff(self.x_nodes))), float(np.max(np.diff(self.y_nodes)))
+
+    def mesh_dof(self, node: np.ndarray, local: int) -> np.ndarray:
+        """Free-DOF numbers (``-1`` if constrained) of DOF ``local`` at mesh nodes."""
+        return self.free_index[np.asarray(node) * self.dofs_per_node + local]
+
+    def locate(self, x: np.ndarray, y: np.ndarray):
+        """Element column/row and natural coordinates of deck points.
+
+        Returns ``(i, j, r, s, inside)``: element indices along x and y (clipped
+        to the mesh), natural coordinates in [-1, 1] and whether the point is on
+        the deck (within 1e-9 m).
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        y = np.broadcast_to(np.atleast_1d(np.asarray(y, dtype=float)), x.shape)
+        xg, yg = self.x_nodes, self.y_nodes
+        tol = 1e-9
+        inside = ((x >= xg[0] - tol) & (x <= xg[-1] + tol) & (y >= yg[0] - tol)
+                  & (y <= yg[-1] + tol) & np.isfinite(x) & np.isfinite(y))
+        i = np.clip(np.searchsorted(xg, x, side="right") - 1, 0, xg.size - 2)
+        j = np.clip(np.searchsorted(yg, y, side="right") - 1, 0, yg.size - 2)
+        r = np.clip(2 * (x - xg[i]) / (xg[i + 1] - xg[i]) - 1, -1, 1)
+        s = np.clip(2 * (y - yg[j]) / (yg[j + 1] - yg[j]) - 1, -1, 1)
+        return i, j, r, s, inside
+
+    def deck_interpolation(self, x: np.ndarray, y: np.ndarray) -> sp.csr_matrix:
+        """Sparse rows (m, n_dof) of the vertical deck displacement at ``(x, y)``.
+
+        Bilinear shape functions of ``w`` on the element containing each point
+        (the MITC4 / shell displacement field). Points off the deck give zero
+        rows; constrained DOFs are dropped (their displacement is zero).
+
+        Parameters
+        ----------
+        x, y : ndarray, shape (m,)
+            Deck points, m (``y`` broadcast against ``x``).
+        """
+        i, j, r, s, inside = self.locate(x, y)
+        m = i.size
+        nxn = self.x_nodes.size
+        corners = np.stack([j * nxn + i, j * nxn + i + 1, (j + 1) * nxn + i + 1,
+                            (j + 1) * nxn + i], axis=1)          # (m, 4) ccw
+        from .plate import shape_functions
+        n, _, _ = shape_functions(r, s)                         # (m, 4)
+        cols = self.mesh_dof(corners, self.w_position)
+        n = n * inside[:, None]
+        keep = (cols >= 0) & (n != 0)
+        rows = np.broadcast_to(np.arange(m)[:, None], cols.shape)
+        return sp.csr_matrix((n[keep], (rows[keep], cols[keep])), shape=(m, self.n_dof))
+
+    def moment_interpolation(self, x: np.ndarray) -> sp.csr_matrix:
+        """Sparse rows (m, n_dof) of the total sagging moment (N m) at sections ``x``.
+
+        See the module docstring for the definition. Linear interpolation between
+        the element-column centres ``moment_centres``, one-sided towards the
+        nearest node so that kinks of the moment diagram at nodes (supports,
+        nodal point loads) are reproduced.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        c = self.moment_centres
+        if np.any((x < self.x_start - 1e-9) | (x > self.x_end + 1e-9) | ~np.isfinite(x)):
+            raise ValueError(f"x must lie on the deck [{self.x_start}, {self.x_end}] m; "
+                             f"got {x[(x < self.x_start) | (x > self.x_end)][:3]}")
+        xg = self.x_nodes
+        nc = c.size
+        k = np.clip(np.searchsorted(xg, x, side="right") - 1, 0, nc - 1)
+        xi = (x - xg[k]) / (xg[k + 1] - xg[k])
+
+        def one_sided(k, left_half):
+            # line through the column centre k and its neighbour away from the nearest node
+            other = np.where(left_half, k + 1, k - 1)
+            other = np.where(other > nc - 1, k - 1, other)
+            other = np.where(other < 0, k + 1, other)
+            w_other = (x - c[k]) / (c[other] - c[k])
+            return k, other, 1 - w_other, w_other
+
+        ka, oa, wa, woa = one_sided(k, xi < 0.5)
+        # exactly on an interior node: average the two one-sided reconstructions
+        on_node = (np.abs(xi) < 1e-9) & (k > 0)
+        kb = np.where(on_node, k - 1, k)
+        kb, ob, wb, wob = one_sided(kb, np.zeros_like(on_node))
+        h = np.where(on_node, 0.5, 1.0)
+        hb = np.where(on_node, 0.5, 0.0)
+        m = x.size
+        r = np.arange(m)
+        interp = sp.csr_matrix((np.concatenate([h * wa, h * woa, hb * wb, hb * wob]),
+                                (np.tile(r, 4), np.concatenate([ka, oa, kb, ob]))),
+                               shape=(m, nc))
+        return (interp @ self.moment_rows).tocsr()
+
+    def equivalent_beam_properties(self) -> tuple[float, float]:
+        """Equivalent beam ``(EI, mass_per_length)`` (N m^2, kg/m) of the deck.
+
+        Plate: ``EI = E t^3 W / 12`` (a beam-like strip with free edges; for
+        ``nu = 0`` identical to ``D W``). Girder deck: the transformed composite
+        section (deck membrane + girders) about its neutral axis, plus the own
+        bending stiffness of the deck plate.
+        """
+        return self.equivalent_EI, self.mass_per_length
+
+    def equivalent_beam(self, n_elements: int | None = None) -> Bridge:
+        """The equivalent Euler-Bernoulli beam (same spans, EI, mass per length).
+
+        Requires :func:`vbi_backends.bridges.beam` (the beam module).
+        """
+        from . import beam as beam_mod  # noqa: F401 (module provided by the beam engineer)
+        from .beam import beam
+        ne = n_elements if n_elements is not None else max(2 * (self.x_nodes.size - 1), 20)
+        return beam(spans=list(self.spans), EI=self.equivalent_EI,
+                    mass_per_length=self.mass_per_length, n_elements=ne)
+
+
+# ---------------------------------------------------------------------------------------------
+# assembly helpers
+def _assemble(edofs: np.ndarray, mats: np.ndarray, n: int) -> sp.csr_matrix:
+    """COO -> CSR assembly of stacked element matrices ``mats`` (ne, d, d) at DOFs
+    ``edofs`` (ne, d) into an (n, n) matrix."""
+    d = edofs.shape[1]
+    rows = np.repeat(edofs, d, axis=1).ravel()
+    cols = np.tile(edofs, (1, d)).ravel()
+    return sp.coo_matrix((mats.ravel(), (rows, cols)), shape=(n, n)).tocsr()
+
+
+def _grid_x(spans: Sequence[float], nx: int) -> tuple[np.ndarray, list[int]]:
+    total = float(sum(spans))
+    per = [max(1, round(nx * s / total)) for s in spans]
+    xs = [np.array([0.0])]
+    x0 = 0.0
+    for s, k in zip(spans, per):
+        xs.append(x0 + np.linspace(0, s, k + 1)[1:])
+        x0 += s
+    return np.concatenate(xs), per
+
+
+def _check_spans(spans) -> tuple[float, ...]:
+    if np.isscalar(spans):
+        spans = [spans]
+    out = tuple(check_positive("spans", s) for s in spans)
+    if not out:
+        raise ValueError("spans must contain at least one span length (m); got []")
+    return out
+
+
+def _check_mesh(mesh) -> tuple[int, int]:
+    try:
+        nx, ny = (int(v) for v in mesh)
+    except (TypeError, ValueError):
+        raise ValueError(f"mesh must be a pair of integers (nx, ny); got {mesh!r}") from None
+    if nx < 2 or ny < 1 or (nx, ny) != tuple(mesh):
+        raise ValueError(f"mesh must be integers nx >= 2, ny >= 1; got {mesh!r}")
+    return nx, ny
+
+
+def _quads(nxn: int, nyn: int) -> np.ndarray:
+    i, j = np.meshgrid(np.arange(nxn - 1), np.arange(nyn - 1))
+    i, j = i.ravel(), j.ravel()
+    return np.stack([j * nxn + i, j * nxn + i + 1, (j + 1) * nxn + i + 1, (j + 1) * nxn + i],
+                    axis=1)
+
+
+def _finish(K, M, fixed, ndof_full, spring_diag=None):
+    """Reduce to free DOFs: returns K, M and the free index map."""
+    if spring_diag is not None:
+        K = (K + sp.diags(spring_diag)).tocsr()
+    free_mask = np.ones(ndof_full, bool)
+    free_mask[np.asarray(fixed, int)] = False
+    free_index = np.full(ndof_full, -1, int)
+    free_index[free_mask] = np.arange(int(free_mask.sum()))
+    f = np.flatnonzero(free_mask)
+    Kf = K[f][:, f].tocsr()
+    Mf = M[f][:, f].tocsr()
+    Kf = ((Kf + Kf.T) * 0.5).tocsr()
+    Mf = ((Mf + Mf.T) * 0.5).tocsr()
+    Kf.eliminate_zeros()
+    Mf.eliminate_zeros()
+    return Kf, Mf, free_index
+
+
+def _tributary(y: np.ndarray) -> np.ndarray:
+    h = np.diff(y)
+    t = np.zeros_like(y)
+    t[:-1] += h / 2
+    t[1:] += h / 2
+    return t
+
+
+def _apply_damping(br: DeckBridge, damping: float, damping_modes: tuple[int, int]) -> None:
+    zeta = check_positive("damping", damping, allow_zero=True)
+    if zeta > 0:
+        br.with_rayleigh_damping(zeta, modes=damping_modes)
+
+
+# ---------------------------------------------------------------------------------------------
+def slab(length: float, width: float, thickness: float, E: float = 3.5e10, nu: float = 0.2,
+         density: float = 2500.0, spans: Sequence[float] | None = None,
+         mesh: tuple[int, int] = (20, 4), supports: str = "lines",
+         bearing_stiffness: float | None = None, mass: str = "consistent",
+         damping: float = 0.0, damping_modes: tuple[int, int] = (1, 2),
+         name: str | None = None) -> DeckBridge:
+    """Reissner-Mindlin (MITC4) plate deck on line supports.
+
+    Parameters
+    ----------
+    length : float
+        Total deck length, m (the sum of ``spans``).
+    width : float
+        Deck width, m; the deck spans ``y`` in ``[-width/2, width/2]``.
+    thickness : float
+        Plate thickness, m.
+    E, nu, density : float
+        Young's modulus (Pa), Poisson's ratio, density (kg/m^3).
+    spans : sequence of float, optional
+        Span lengths, m (default one span ``[length]``); supports at their
+        cumulative stations, which are mesh lines.
+    mesh : (int, int)
+        Number of elements ``(nx, ny)`` along ``x`` (shared between spans in
+        proportion to their lengths, at least one per span) and ``y``.
+    supports : {"lines", "edges"}
+        ``"lines"``: simply supported on full-width lines at the support
+        stations (``w = 0`` and, for rigid supports, ``theta_x = 0`` along the
+        line, the "hard" simple support), lateral edges free (a bridge slab).
+        ``"edges"``: all four edges hard simply supported (Navier's plate;
+        single span only).
+    bearing_stiffness : float, optional
+        Elastic line supports: vertical stiffness per metre of support line,
+        N/m per m, lumped to the nodes by tributary width. Default rigid.
+    mass : {"consistent", "lumped"}
+        Mass matrix type.
+    damping : float
+        Rayleigh damping ratio at the modes ``damping_modes`` (1-based);
+        0 gives ``C = 0``.
+    name : str, optional
+
+    Returns
+    -------
+    DeckBridge
+        ``dofs_per_node = 3``; ``x`` from 0 to ``length``.
+    """
+    length = check_positive("length", length)
+    width = check_positive("width", width)
+    t = check_positive("thickness", thickness)
+    E = check_positive("E", E)
+    density = check_positive("density", density)
+    if not (-1.0 < nu < 0.5):
+        raise ValueError(f"nu must be in (-1, 0.5); got {nu}")
+    spans_t = _check_spans([length] if spans is None else spans)
+    if abs(sum(spans_t) - length) > 1e-9 * length:
+        raise ValueError(f"spans must add up to length = {length} m; got sum {sum(spans_t)} m")
+    nx, ny = _check_mesh(mesh)
+    check_in("supports", supports, ("lines", "edges"))
+    check_in("mass", mass, ("consistent", "lumped"))
+    if supports == "edges" and len(spans_t) > 1:
+        raise ValueError(f"supports='edges' needs a single span; got spans={list(spans_t)}")
+    xg, _ = _grid_x(spans_t, nx)
+    yg = np.linspace(-width / 2, width / 2, ny + 1)
+    nxn, nyn = xg.size, yg.size
+    X, Y = np.meshgrid(xg, yg)
+    xy_nodes = np.stack([X.ravel(), Y.ravel()], axis=1)
+    quads = _quads(nxn, nyn)
+    xy = xy_nodes[quads]
+    ke = MITC4.stiffness(xy, E, nu, t)
+    me = MITC4.mass(xy, density, t, lumped=(mass == "lumped"))
+    edofs = (3 * quads[:, :, None] + np.arange(3)).reshape(-1, 12)
+    nfull = 3 * nxn * nyn
+    K = _assemble(edofs, ke, nfull)
+    M = _assemble(edofs, me, nfull)
+
+    stations = np.concatenate([[0.0], np.cumsum(spans_t)])
+    ist = np.array([int(np.argmin(np.abs(xg - s))) for s in stations])
+    jj = np.arange(nyn)
+    line_nodes = (jj[:, None] * nxn + ist[None, :]).ravel()
+    fixed: list[np.ndarray] = []
+    springs = None
+    if bearing_stiffness is None:
+        fixed += [3 * line_nodes, 3 * line_nodes + 1]
+    else:
+        kb = check_positive("bearing_stiffness", bearing_stiffness)
+        springs = np.zeros(nfull)
+        trib = np.repeat(_tributary(yg), ist.size)
+        springs[3 * line_nodes] = kb * trib
+    if supports == "edges":
+        edge = np.concatenate([np.arange(nxn), (nyn - 1) * nxn + np.arange(nxn)])
+        fixed += [3 * edge, 3 * edge + 2]
+    fixed_all = np.unique(np.concatenate(fixed)) if fixed else np.zeros(0, int)
+    Kf, Mf, free_index = _finish(K, M, fixed_all, nfull, springs)
+
+    # moment rows at element-column centres: -int m_xx dy
+    db0 = _plane_stress(E, nu)[0] * t**3 / 12
+    ncol = nxn - 1
+    centres = 0.5 * (xg[:-1] + xg[1:])
+    rows_list, cols_list, vals_list = [], [], []
+    g = 1 / math.sqrt(3)
+    ecol = np.tile(np.arange(ncol), nyn - 1)                # column of every element
+    for sg in (-g, g):
+        bb, det = MITC4.bending_B(xy, 0.0, sg)
+        mrow = -np.einsum("a,eak->ek", db0, bb)            # (ne, 12): sagging contribution
+        hy = (xy[:, 3, 1] - xy[:, 0, 1])
+        w = mrow * (hy / 2)[:, None]
+        fcols = free_index[edofs]
+        keep = fcols >= 0
+        rows_list.append(np.broadcast_to(ecol[:, None], fcols.shape)[keep])
+        cols_list.append(fcols[keep])
+        vals_list.append(w[keep])
+        del det
+    mom = sp.csr_matrix((np.concatenate(vals_list),
+                         (np.concatenate(rows_list), np.concatenate(cols_list))),
+                        shape=(ncol, Kf.shape[0]))
+    br = DeckBridge(M=Mf, K=Kf, C=sp.csr_matrix(Kf.shape), x_start=0.0, x_end=float(length),
+                    y_min=-width / 2, y_max=width / 2,
+                    name=name or f"MITC4 slab {list(spans_t)} m x {width} m, t = {t} m",
+                    x_nodes=xg, y_nodes=yg, dofs_per_node=3, free_index=free_index,
+                    spans=spans_t, moment_centres=centres, moment_rows=mom,
+                    equivalent_EI=E * t**3 * width / 12, mass_per_length=density * t * width)
+    _apply_damping(br, damping, damping_modes)
+    return br
+
+
+# ---------------------------------------------------------------------------------------------
+def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: FrameSection,
+                deck_thickness: float, girder_offset: float, E: float = 3.5e10,
+                nu: float = 0.2, density: float = 2500.0, mesh: tuple[int, int] = (24, 8),
+                diaphragm: FrameSection | None = None, bearing_stiffness: float | None = None,
+                mass: str = "consistent", damping: float = 0.0,
+                damping_modes: tuple[int, int] = (1, 2), name: str | None = None
+                ) -> DeckBridge:
+    """Flat-shell deck on frame girders (composite through rigid offsets).
+
+    Parameters
+    ----------
+    spans : sequence of float
+        Span lengths, m (continuous over interior supports).
+    width : float
+        Deck width, m (``y`` in ``[-width/2, width/2]``).
+    n_girders : int
+        Number of longitudinal girders, equally spaced at ``s = width /
+        n_girders`` with ``s/2`` edge cantilevers; each sits on a bearing at
+        every support station.
+    girder : FrameSection
+        Girder section and material.
+    deck_thickness : float
+        Deck plate thickness, m.
+    girder_offset : float
+        Depth of the girder centroid below the deck mid-surface, m (rigid
+        offsets; 0 for a non-composite model).
+    E, nu, density : float
+        Deck material: Young's modulus (Pa), Poisson's ratio, density (kg/m^3).
+    mesh : (int, int)
+        Shell elements along ``x`` and ``y``; the nearest lateral grid line is
+        moved onto every girder (``ny >= 2 n_girders``).
+    diaphragm : FrameSection, optional
+        Transverse diaphragm beams over the supports (same offset as the
+        girders), spanning between the outer girders.
+    bearing_stiffness : float, optional
+        Vertical stiffness of each bearing, N/m (default rigid). Horizontally,
+        the bearings of the first support line are fixed longitudinally and
+        the one nearest the centre line of every support laterally
+        (statically determinate in plan).
+    mass, damping, damping_modes, name
+        As in :func:`slab`.
+
+    Returns
+    -------
+    DeckBridge
+        ``dofs_per_node = 6``.
+    """
+    spans_t = _check_spans(spans)
+    width = check_positive("width", width)
+    if not (isinstance(n_girders, (int, np.integer)) and n_girders >= 1):
+        raise ValueError(f"n_girders must be an integer >= 1; got {n_girders!r}")
+    if not isinstance(girder, FrameSection):
+        raise ValueError(f"girder must be a FrameSection; got {type(girder).__name__}")
+    t = check_positive("deck_thickness", deck_thickness)
+    e = check_positive("girder_offset", girder_offset, allow_zero=True)
+    E = check_positive("E", E)
+    density = check_positive("density", density)
+    if not (-1.0 < nu < 0.5):
+        raise ValueError(f"nu must be in (-1, 0.5); got {nu}")
+    nx, ny = _check_mesh(mesh)
+    if ny < 2 * n_girders:
+        raise ValueError(f"mesh ny must be >= 2 * n_girders = {2 * n_girders}; got {ny}")
+    check_in("mass", mass, ("consistent", "lumped"))
+    lumped = mass == "lumped"
+    length = float(sum(spans_t))
+    xg, _ = _grid_x(spans_t, nx)
+    yg = np.linspace(-width / 2, width / 2, ny + 1)
+    sg = width / n_girders
+    y_gird = -width / 2 + sg / 2 + sg * np.arange(n_girders)
+    jg = np.array([int(np.argmin(np.abs(yg - yv))) for yv in y_gird])
+    if np.unique(jg).size != n_girders or (np.any(jg == 0) and n_girders > 1):
+        raise ValueError(f"mesh ny = {ny} too coarse to place {n_girders} girders")
+    yg[jg] = y_gird
+    nxn, nyn = xg.size, yg.size
+    X, Y = np.meshgrid(xg, yg)
+    nodes = np.stack([X.ravel(), Y.ravel(), np.zeros(X.size)], axis=1)
+    quads = _quads(nxn, nyn)
+    xy = nodes[quads][..., :2]
+    ke, me = flat_shell(xy, E, nu, t, density, lumped)
+    edofs = (6 * quads[:, :, None] + np.arange(6)).reshape(-1, 24)
+    nfull = 6 * nxn * nyn
+    K = _assemble(edofs, ke, nfull)
+    M = _assemble(edofs, me, nfull)
+
+    # girders
+    ii = np.arange(nxn - 1)
+    gi = (jg[:, None] * nxn + ii[None, :]).ravel()
+    gj = gi + 1
+    off = np.array([0.0, 0.0, -e])
+    kg, mg = frame3d(nodes[gi], nodes[gj], girder, off, off, lumped=lumped)
+    gdofs = np.concatenate([6 * gi[:, None] + np.arange(6), 6 * gj[:, None] + np.arange(6)],
+                           axis=1)
+    K = K + _assemble(gdofs, kg, nfull)
+    M = M + _assemble(gdofs, mg, nfull)
+
+    stations = np.concatenate([[0.0], np.cumsum(spans_t)])
+    ist = np.array([int(np.argmin(np.abs(xg - s))) for s in stations])
+    if diaphragm is not None and n_girders > 1:
+        jj = np.arange(jg[0], jg[-1])
+        di = (jj[None, :] * nxn + ist[:, None]).ravel()
+        dj = di + nxn
+        kd, md = frame3d(nodes[di], nodes[dj], diaphragm, off, off, lumped=lumped)
+        ddofs = np.concatenate([6 * di[:, None] + np.arange(6), 6 * dj[:, None] + np.arange(6)],
+                               axis=1)
+        K = K + _assemble(ddofs, kd, nfull)
+        M = M + _assemble(ddofs, md, nfull)
+
+    bearings = (jg[None, :] * nxn + ist[:, None])            # (n_supports, n_girders)
+    centre = int(np.argmin(np.abs(y_gird)))
+    fixed = [6 * bearings[0] + 0, 6 * bearings[:, centre] + 1]
+    springs = None
+    if bearing_stiffness is None:
+        fixed.append(6 * bearings.ravel() + 2)
+    else:
+        kb = check_positive("bearing_stiffness", bearing_stiffness)
+        springs = np.zeros(nfull)
+        springs[6 * bearings.ravel() + 2] = kb
+    Kf, Mf, free_index = _finish(K, M, np.unique(np.concatenate(fixed)), nfull, springs)
+
+    # moment rows at column centres
+    ncol = nxn - 1
+    centres = 0.5 * (xg[:-1] + xg[1:])
+    db0 = _plane_stress(E, nu)[0] * t**3 / 12
+    pdofs = (6 * quads[:, :, None] + np.array([2, 3, 4])).reshape(-1, 12)
+    ecol = np.tile(np.arange(ncol), nyn - 1)
+    r_l, c_l, v_l = [], [], []
+    g = 1 / math.sqrt(3)
+    for sgp in (-g, g):
+        bb, _ = MITC4.bending_B(xy, 0.0, sgp)
+        w = -np.einsum("a,eak->ek", db0, bb) * ((xy[:, 3, 1] - xy[:, 0, 1]) / 2)[:, None]
+        fc = free_index[pdofs]
+        keep = fc >= 0
+        r_l.append(np.broadcast_to(ecol[:, None], fc.shape)[keep])
+        c_l.append(fc[keep])
+        v_l.append(w[keep])
+    fr = frame_section_rows(nodes[gi], nodes[gj], girder, 0.5, off, off)   # (ng*ncol, 2, 12)
+    grow = -fr[:, 1] + e * fr[:, 0]
+    fc = free_index[gdofs]
+    keep = fc >= 0
+    gcol = np.tile(ii, n_girders)
+    r_l.append(np.broadcast_to(gcol[:, None], fc.shape)[keep])
+    c_l.append(fc[keep])
+    v_l.append(grow[keep])
+    mom = sp.csr_matrix((np.concatenate(v_l), (np.concatenate(r_l), np.concatenate(c_l))),
+                        shape=(ncol, Kf.shape[0]))
+
+    # equivalent beam: transformed composite section about its neutral axis
+    ea_d, ea_g = E * t * width, girder.E * girder.area * n_girders
+    zbar = (ea_g * (-e)) / (ea_d + ea_g)
+    ei = (E * t**3 * width / 12 + ea_d * zbar**2 + n_girders * girder.E * girder.Iy
+          + ea_g * (e + zbar) ** 2)
+    mpl = density * t * width + n_girders * girder.density * girder.area
+    if diaphragm is not None:
+        pass  # diaphragm mass is local to the supports and not part of the beam's m(x)
+    br = DeckBridge(M=Mf, K=Kf, C=sp.csr_matrix(Kf.shape), x_start=0.0, x_end=length,
+                    y_min=-width / 2, y_max=width / 2,
+                    name=name or (f"girder deck {list(spans_t)} m, {n_girders} girders, "
+                                  f"width {width} m"),
+                    x_nodes=xg, y_nodes=yg, dofs_per_node=6, free_index=free_index,
+                    spans=spans_t, moment_centres=centres, moment_rows=mom,
+                    equivalent_EI=float(ei), mass_per_length=float(mpl))
+    br.girder_y = y_gird
+    _apply_damping(br, damping, damping_modes)
+    return br
