@@ -24,6 +24,7 @@ __version__ = "0.1.0"
 
 # --- public API (each line owned by the module it imports) -------------------
 from .isotropic import IsotropicSpectrum, isotropic_spectrum
+from .profiles import Profile, profile
 from .psd import (
     ISO8608,
     ISO_BAND,
@@ -50,6 +51,6 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "IsotropicSpectrum",
-    "RoadPSD", "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class",
-    "isotropic_spectrum", "psd_from_dict",
+    "Profile", "RoadPSD", "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class",
+    "isotropic_spectrum", "profile", "psd_from_dict",
 ]

@@ -1,0 +1,121 @@
+"""``roadsurf profile``: generate a random road profile, save it and/or plot it."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..cli import atomic_paths, check_output_path
+from ..io import FORMATS
+from ..profiles import AMPLITUDES, METHODS, Profile, profile
+from ..psd import ISO8608, ISO_BAND, RoadPSD
+
+NAME = "profile"
+HELP = """Generate a random road profile from an ISO 8608 spectrum.
+
+Prints a summary (rms, fitted class); writes the profile with -o (.csv, .npz
+or .json, format from the suffix) and a figure (profile + PSD over the ISO
+class bands) with --plot. Without -o and --plot nothing is written.
+
+example:
+  roadsurf profile --class C --length 200 --dx 0.05 --seed 1 -o profile.csv --plot profile.png
+  roadsurf profile --plot profile.png          # class C, 200 m, dx 0.05 m
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    """Add the ``profile`` options."""
+    g = parser.add_argument_group("spectrum")
+    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
+                   help="ISO 8608 class (default C unless --gd0 is given)")
+    g.add_argument("--gd0", type=float, default=None,
+                   help="Gd(n0) in m^3 instead of a class (n0 = 0.1 cycles/m)")
+    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
+    g.add_argument("--n-min", type=float, default=ISO_BAND[0],
+                   help=f"lowest spatial frequency, cycles/m (default {ISO_BAND[0]})")
+    g.add_argument("--n-max", type=float, default=ISO_BAND[1],
+                   help=f"highest spatial frequency, cycles/m (default {ISO_BAND[1]})")
+    s = parser.add_argument_group("sampling")
+    s.add_argument("--length", type=float, default=200.0, help="length in m (default 200)")
+    s.add_argument("--dx", type=float, default=0.05,
+                   help="spacing in m, <= 1/(2 n_max) (default 0.05)")
+    s.add_argument("--seed", type=int, default=None,
+                   help="random seed, a non-negative integer (default: fresh entropy, "
+                        "recorded in the output metadata)")
+    s.add_argument("--method", default="fft", choices=METHODS, help="generator (default fft)")
+    s.add_argument("--amplitudes", default="deterministic", choices=AMPLITUDES,
+                   help="amplitude model (default deterministic: random phases only)")
+    s.add_argument("--harmonics", type=int, default=None,
+                   help="number of harmonics for --method harmonic (default 1024)")
+    o = parser.add_argument_group("output")
+    o.add_argument("-o", "--output", type=Path, default=None,
+                   help=f"profile file ({', '.join(FORMATS)})")
+    o.add_argument("--plot", type=Path, default=None,
+                   help="figure file (.png, .pdf, .svg, ...)")
+
+
+def spectrum_from_args(args: argparse.Namespace) -> RoadPSD:
+    """The ISO 8608 spectrum described by ``--class``/``--gd0``/``--w``/``--n-min``/``--n-max``."""
+    if args.road_class is not None and args.gd0 is not None:
+        raise ValueError(f"give only one of --class or --gd0; got --class {args.road_class} "
+                         f"and --gd0 {args.gd0}")
+    if args.gd0 is not None:
+        return ISO8608(gd0=args.gd0, w=args.w, n_min=args.n_min, n_max=args.n_max)
+    return ISO8608(args.road_class or "C", w=args.w, n_min=args.n_min, n_max=args.n_max)
+
+
+def check_outputs(output: Path | None, plot: Path | None) -> None:
+    """Validate output paths before any work (folders writable, known data suffix)."""
+    if output is not None:
+        check_output_path(output, "-o/--output")
+        if output.suffix.lower() not in FORMATS:
+            raise ValueError(f"-o/--output must end with one of {', '.join(FORMATS)}; "
+                             f"got {str(output)!r}")
+    if plot is not None:
+        check_output_path(plot, "--plot")
+        if not plot.suffix:
+            raise ValueError(f"--plot needs a file suffix such as .png or .pdf; got {str(plot)!r}")
+    if output is not None and plot is not None and output.resolve() == plot.resolve():
+        raise ValueError(f"-o/--output and --plot must be different files; both are {output}")
+
+
+def summary(p: Profile) -> str:
+    """A few lines describing a generated profile."""
+    psd = p.psd
+    lines = []
+    if isinstance(psd, ISO8608):
+        lines.append(f"ISO 8608 class {psd.road_class}: Gd(n0) = {psd.gd0:.6g} m^3, "
+                     f"w = {psd.w:g}, band {psd.n_min:g}-{psd.n_max:g} cycles/m")
+    seed = p.seed or {}
+    seed_s = seed.get("entropy", "generator")
+    lines.append(f"length {p.length:g} m, dx {p.dx:g} m, {p.nx} points, method {p.method}, "
+                 f"amplitudes {p.amplitudes}, seed {seed_s}")
+    target = f" (ensemble target {psd.rms() * 1e3:.4g} mm)" if psd is not None else ""
+    lines.append(f"rms {p.rms() * 1e3:.4g} mm{target}")
+    try:
+        c = p.classify()
+        lines.append(f"fitted: class {c.road_class}, Gd(n0) = {c.gd0:.4g} m^3, w = {c.w:.3f}")
+    except ValueError as exc:
+        lines.append(f"fitted: not classified ({exc})")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate, summarise, write."""
+    psd = spectrum_from_args(args)
+    check_outputs(args.output, args.plot)
+    p = profile(psd, args.length, args.dx, seed=args.seed, method=args.method,
+                amplitudes=args.amplitudes, n_harmonics=args.harmonics)
+    text = summary(p)
+    with atomic_paths(args.output, args.plot) as (tmp_out, tmp_plot):
+        if tmp_out is not None:
+            p.save(tmp_out)
+        if tmp_plot is not None:
+            from ..plot import plot_profile_summary, save_figure
+
+            save_figure(plot_profile_summary(p), tmp_plot)
+    print(text)
+    for f in (args.output, args.plot):
+        if f is not None:
+            print(f"wrote {f}")
+    return 0

@@ -1,0 +1,69 @@
+"""``roadsurf psd``: estimate and classify the PSD of a measured profile."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from ..cli import atomic_paths, check_output_path
+from ..io import read_profile, write_columns
+from ..psd import ISO_BAND
+
+NAME = "psd"
+HELP = """Estimate the PSD of a measured profile and classify it by ISO 8608.
+
+Reads a profile file (.csv with columns x_m,z_m; .npz or .json as written by
+'roadsurf profile -o'), prints the fitted class, Gd(n0) and waviness w, and
+optionally plots the Welch estimate over the ISO class bands (--plot) and
+writes it as columns n_cpm,gd_m3 (-o).
+
+example:
+  roadsurf psd measured.csv --plot psd.png
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    """Add the ``psd`` options."""
+    parser.add_argument("input", type=Path, help="profile file (.csv, .npz or .json)")
+    parser.add_argument("--plot", type=Path, default=None, help="figure file (.png, .pdf, ...)")
+    parser.add_argument("-o", "--output", type=Path, default=None,
+                        help="write the PSD estimate (.csv, .npz or .json; columns n_cpm,gd_m3)")
+    parser.add_argument("--nperseg", type=int, default=None,
+                        help="Welch segment length in samples (default: largest power of 2 "
+                             "<= nx/2)")
+    parser.add_argument("--n-min", type=float, default=ISO_BAND[0],
+                        help=f"lowest frequency of the fit, cycles/m (default {ISO_BAND[0]})")
+    parser.add_argument("--n-max", type=float, default=ISO_BAND[1],
+                        help=f"highest frequency of the fit, cycles/m (default {ISO_BAND[1]})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read, estimate, classify, report."""
+    for f, name in ((args.output, "-o/--output"), (args.plot, "--plot")):
+        if f is not None:
+            check_output_path(f, name)
+    p = read_profile(args.input)
+    n, gd = p.estimate_psd(nperseg=args.nperseg)
+    c = p.classify(n_min=args.n_min, n_max=args.n_max, nperseg=args.nperseg)
+    with atomic_paths(args.output, args.plot) as (tmp_out, tmp_plot):
+        if tmp_out is not None:
+            write_columns(tmp_out, {"n_cpm": n, "gd_m3": gd},
+                          {"source": str(args.input), "nperseg": args.nperseg}, fmt=None)
+        if tmp_plot is not None:
+            from ..plot import plot_psd, save_figure
+
+            ax = plot_psd(n, gd, target=c.psd().with_band(args.n_min, args.n_max))
+            ax.lines[-1].set_label(f"fit: class {c.road_class}, w = {c.w:.3g}")
+            ax.legend(loc="lower left", fontsize="small")
+            save_figure(ax.figure, tmp_plot)
+    print(f"class {c.road_class}")
+    print(f"gd0 {c.gd0:.6g} m^3 (Gd at n0 = {c.n0:g} cycles/m)")
+    print(f"w {c.w:.4f}")
+    print(f"rms {float(np.std(p.z)) * 1e3:.4g} mm over {p.length:g} m ({p.nx} points, "
+          f"dx {p.dx:g} m)")
+    for f in (args.output, args.plot):
+        if f is not None:
+            print(f"wrote {f}")
+    return 0

@@ -1,0 +1,200 @@
+"""Matplotlib figures of profiles and spectra (matplotlib is imported lazily).
+
+Every function draws into ``ax`` when given; with ``ax=None`` it creates a
+:class:`matplotlib.figure.Figure` directly (no pyplot, so no GUI window and no
+global state: safe in scripts, tests and worker processes) and returns the
+axes; save it with ``ax.figure.savefig(path)``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .psd import ISO_BAND, ISO_N0, RoadPSD
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from .profiles import Profile
+
+__all__ = [
+    "class_boundaries",
+    "new_figure",
+    "plot_class_bands",
+    "plot_profile",
+    "plot_profile_summary",
+    "plot_psd",
+    "save_figure",
+]
+
+_CLASSES = "ABCDEFGH"
+
+
+def class_boundaries() -> np.ndarray:
+    """ISO 8608 class boundaries ``Gd(n0)`` in m^3: ``8e-6 * 4**k``, k = 0..8.
+
+    Class A spans the first two values (8e-6 to 32e-6), B the next (32e-6 to
+    128e-6), ... H (131072e-6 to 524288e-6); each class value
+    (:data:`roadsurf.ISO_CLASSES`) is the geometric mean of its band.
+    """
+    return 8e-6 * 4.0 ** np.arange(9)
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, figsize: tuple[float, float] = (7.0, 4.0),
+               **kwargs: Any) -> tuple[Figure, Any]:
+    """A pyplot-free figure and its axes (``Figure.subplots``); non-interactive."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
+def save_figure(fig: Figure, path: Any, dpi: int = 150) -> None:
+    """Save ``fig`` to ``path`` (format from the suffix) with the Agg renderer."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=dpi)
+
+
+def plot_profile(profile: Profile, ax: Axes | None = None, **line_kw: Any) -> Axes:
+    """Plot a profile's heights ``z`` (mm) against ``x`` (m).
+
+    Parameters
+    ----------
+    profile : Profile
+        The profile.
+    ax : matplotlib Axes, optional
+        Axes to draw into (new figure if None).
+    **line_kw
+        Passed to ``ax.plot``.
+
+    Returns
+    -------
+    Axes
+    """
+    if ax is None:
+        _, ax = new_figure()
+    line_kw.setdefault("lw", 0.8)
+    ax.plot(profile.x, profile.z * 1e3, **line_kw)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (mm)")
+    ax.set_xlim(profile.x[0], profile.x[-1])
+    bits = []
+    if profile.psd is not None:
+        cls = getattr(profile.psd, "road_class", None)
+        bits.append(f"ISO 8608 class {cls}" if cls else type(profile.psd).__name__)
+    if profile.method:
+        bits.append(f"method {profile.method}")
+    bits.append(f"rms {profile.rms() * 1e3:.3g} mm")
+    ax.set_title(", ".join(bits), fontsize="medium")
+    ax.grid(True, lw=0.3, alpha=0.6)
+    return ax
+
+
+def plot_class_bands(ax: Axes, n_range: tuple[float, float] = ISO_BAND, w: float = 2.0,
+                     n0: float = ISO_N0, labels: bool = True) -> None:
+    """Shade the ISO 8608 class bands A–H on log-log axes.
+
+    Boundaries are ``8e-6 * 4**k * (n/n0)**(-w)`` m^3 (k = 0..8), sloping with
+    the standard waviness ``w = 2``; alternate bands are shaded and each is
+    labelled with its class letter at the right end of ``n_range``.
+    """
+    n = np.geomspace(n_range[0], n_range[1], 64)
+    b = class_boundaries()
+    shape = (n / n0) ** (-w)
+    for k in range(8):
+        lo, hi = b[k] * shape, b[k + 1] * shape
+        ax.fill_between(n, lo, hi, color="0.85" if k % 2 == 0 else "0.93", lw=0, zorder=0)
+        ax.plot(n, lo, color="0.6", lw=0.4, zorder=0.5)
+        if labels:
+            xl = n_range[1] / 1.15
+            yl = np.sqrt(b[k] * b[k + 1]) * (xl / n0) ** (-w)
+            ax.text(xl, yl, _CLASSES[k], ha="right", va="center", fontsize="small",
+                    color="0.35", zorder=0.6, clip_on=True)
+    ax.plot(n, b[-1] * shape, color="0.6", lw=0.4, zorder=0.5)
+
+
+def plot_psd(n: Any, gd: Any, target: RoadPSD | None = None, ax: Axes | None = None,
+             bands: bool = True, label: str = "estimate", **line_kw: Any) -> Axes:
+    """Plot a one-sided PSD estimate on log-log axes over the ISO 8608 class bands.
+
+    Parameters
+    ----------
+    n : array_like, shape (k,)
+        Spatial frequencies, cycles/m (non-positive values are dropped).
+    gd : array_like, shape (k,)
+        One-sided PSD, m^3.
+    target : RoadPSD, optional
+        Target spectrum, drawn as a line over its band.
+    ax : matplotlib Axes, optional
+        Axes to draw into (new figure if None).
+    bands : bool
+        Shade and label the class bands A–H.
+    label : str
+        Legend label of the estimate.
+
+    Returns
+    -------
+    Axes
+    """
+    if ax is None:
+        _, ax = new_figure()
+    n = np.asarray(n, dtype=float)
+    gd = np.asarray(gd, dtype=float)
+    keep = (n > 0) & (gd > 0)
+    if target is not None:
+        lo, hi = target.n_min / 1.25, target.n_max * 1.25
+    elif keep.any():
+        lo, hi = n[keep].min(), n[keep].max()
+    else:
+        lo, hi = ISO_BAND
+    if bands:
+        plot_class_bands(ax, (lo, hi))
+    line_kw.setdefault("lw", 0.8)
+    if keep.any():
+        ax.loglog(n[keep], gd[keep], label=label, **line_kw)
+    b_lo, b_hi = (lo, hi) if target is None else target.band
+    values = [gd[keep & (n >= b_lo) & (n <= b_hi)]]
+    if target is not None:
+        nt = np.geomspace(target.n_min, target.n_max, 200)
+        ax.loglog(nt, target(nt), "k--", lw=1.2, label="target")
+        values.append(target(nt))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(lo, hi)
+    v = np.concatenate(values)
+    v = v[v > 0]
+    if v.size:  # frame the data (out-of-band leakage of the estimate is not of interest)
+        ax.set_ylim(v.min() / 10.0, v.max() * 10.0)
+    ax.set_xlabel("spatial frequency n (cycles/m)")
+    ax.set_ylabel("Gd(n) (m$^3$)")
+    ax.grid(True, which="major", lw=0.3, alpha=0.6)
+    ax.legend(loc="lower left", fontsize="small")
+    return ax
+
+
+def plot_profile_summary(profile: Profile, fig: Figure | None = None) -> Figure:
+    """Two panels: the profile (top) and its Welch PSD over the class bands (bottom).
+
+    The fitted ISO class (:meth:`Profile.classify`) is written in the PSD panel
+    when the profile is long enough to be classified.
+    """
+    if fig is None:
+        fig, _ = new_figure(2, 1, figsize=(7.0, 7.0))
+        axes = fig.axes
+    else:
+        axes = fig.subplots(2, 1)
+    plot_profile(profile, ax=axes[0])
+    n, gd = profile.estimate_psd()
+    plot_psd(n, gd, target=profile.psd, ax=axes[1])
+    try:
+        c = profile.classify()
+    except ValueError:
+        return fig
+    axes[1].set_title(f"fitted: class {c.road_class}, Gd(n0) = {c.gd0 * 1e6:.4g}e-6 m$^3$, "
+                      f"w = {c.w:.3g}", fontsize="medium")
+    return fig

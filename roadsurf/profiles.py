@@ -1,0 +1,632 @@
+"""One-dimensional random road profiles from a displacement spectrum ``Gd(n)``.
+
+Two generators give statistically equivalent Gaussian-like profiles whose
+ensemble variance equals ``psd.variance()`` and whose ensemble PSD equals
+``psd`` across the band:
+
+``method="fft"`` (default, O(N log N))
+    Spectral synthesis on the frequency grid of a padded FFT period
+    (:func:`fft_grid`, :func:`spectral_noise`, :func:`fft_synthesize`); the
+    profile is the first ``nx`` samples of one period.
+``method="harmonic"``
+    A superposition of cosines with random phases whose frequencies are
+    jittered uniformly inside log-spaced bins over ``[n_min, n_max]``; not
+    periodic, O(N x M).
+
+Both use EXACT bin variances: bin ``k`` carries ``psd.variance(lo_k, hi_k)``
+(the integral of ``Gd`` over the bin, closed form for the piecewise power
+laws of :mod:`roadsurf.psd`), so the ensemble variance is exact whatever the
+resolution.
+
+The FFT building blocks are public so that multivariate generators (parallel
+wheel tracks, :mod:`roadsurf.tracks`) reuse the same grid and draw order and
+reproduce ``profile(psd, length, dx, seed)`` exactly as their first track.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.fft
+
+from ._validation import SeedLike, as_generator, as_seed_sequence, check_in, check_positive
+from .psd import (
+    Classification,
+    RoadPSD,
+    TabulatedPSD,
+    TwoSlopePSD,
+    classify,
+    estimate_psd,
+    psd_from_dict,
+)
+
+__all__ = [
+    "AMPLITUDES",
+    "FFT_PAD_CYCLES",
+    "METHODS",
+    "FFTGrid",
+    "Profile",
+    "bin_variances",
+    "check_sampling",
+    "fft_grid",
+    "fft_synthesize",
+    "harmonic_synthesize",
+    "profile",
+    "spectral_noise",
+]
+
+#: Padding rule of the FFT period, in longest wavelengths ``1/n_min`` (see :func:`fft_grid`).
+FFT_PAD_CYCLES = 8
+#: Generation methods accepted by :func:`profile`.
+METHODS = ("fft", "harmonic")
+#: Amplitude models accepted by :func:`profile` and :func:`spectral_noise`.
+AMPLITUDES = ("deterministic", "rayleigh")
+#: Default number of log-spaced harmonics of ``method="harmonic"``.
+DEFAULT_HARMONICS = 1024
+
+
+# ----------------------------------------------------------------------------
+# Exact bin variances
+# ----------------------------------------------------------------------------
+
+def _power_law_knots(psd: RoadPSD) -> np.ndarray | None:
+    """Knots between which ``Gd`` is an exact power law, or None if unknown."""
+    lo, hi = psd.band
+    if psd.power_law() is not None:
+        return np.array([lo, hi])
+    if isinstance(psd, TwoSlopePSD):
+        inner = [psd.n0] if lo < psd.n0 < hi else []
+        return np.array([lo, *inner, hi])
+    if isinstance(psd, TabulatedPSD):
+        t = psd.n_table
+        return np.concatenate([[lo], t[(t > lo) & (t < hi)], [hi]])
+    return None
+
+
+def bin_variances(psd: RoadPSD, edges: np.ndarray) -> np.ndarray:
+    """Exact variance of ``Gd`` in each frequency bin, ``psd.variance(e[k], e[k+1])``.
+
+    Vectorised closed form for the piecewise power laws of :mod:`roadsurf.psd`
+    (:class:`~roadsurf.psd.ISO8608`, :class:`~roadsurf.psd.TwoSlopePSD`,
+    :class:`~roadsurf.psd.TabulatedPSD`): on a piece where
+    ``Gd(n) = g_j (n/k_j)**s_j``, ``integral_a^b Gd dn =
+    g_j k_j (a/k_j)**(s_j+1) expm1((s_j+1) ln(b/a)) / (s_j+1)``, free of
+    cancellation between neighbouring bins. Bins that straddle a knot, and
+    every bin of other :class:`~roadsurf.psd.RoadPSD` subclasses, call
+    ``psd.variance(lo, hi)`` (exact by the base-class contract, but a Python
+    loop).
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        Spectrum (band-limited).
+    edges : ndarray, shape (nb + 1,)
+        Increasing bin edges, cycles/m (may extend beyond the band).
+
+    Returns
+    -------
+    ndarray, shape (nb,)
+        Bin variances, m^2 (zero for bins outside the band).
+    """
+    e = np.clip(np.asarray(edges, dtype=float), psd.n_min, psd.n_max)
+    a, b = e[:-1], e[1:]
+    out = np.zeros(a.shape)
+    knots = _power_law_knots(psd)
+    if knots is None:
+        for i in np.flatnonzero(b > a):
+            out[i] = psd.variance(a[i], b[i])
+        return out
+    g = psd(knots)
+    seg_a = np.searchsorted(knots, a, side="right") - 1
+    seg_b = np.searchsorted(knots, b, side="left") - 1
+    active = b > a
+    inside = active & (seg_a == seg_b)
+    j = seg_a[inside]
+    kj = knots[j]
+    s = np.log(g[j + 1] / g[j]) / np.log(knots[j + 1] / kj)
+    u = s + 1.0
+    ai, bi = a[inside], b[inside]
+    lr = np.log(bi / ai)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(u == 0.0, lr, np.expm1(u * lr) / np.where(u == 0.0, 1.0, u))
+    out[inside] = g[j] * kj * (ai / kj) ** u * ratio
+    for i in np.flatnonzero(active & ~inside):
+        out[i] = psd.variance(a[i], b[i])
+    return out
+
+
+def check_sampling(psd: RoadPSD, length: Any, dx: Any) -> tuple[float, float, int]:
+    """Validate ``length``, ``dx`` and the spectrum's band; return ``(length, dx, nx)``.
+
+    ``nx = round(length / dx) + 1`` samples at ``x = i * dx``, ``i = 0 .. nx-1``
+    (so the profile spans ``(nx - 1) * dx``, which equals ``length`` when
+    ``length`` is a multiple of ``dx``).
+
+    Raises
+    ------
+    ValueError
+        ``length`` or ``dx`` not positive and finite; ``dx > 1/(2 n_max)``
+        (the band would alias); ``length < dx``; a spectrum without a finite
+        band ``0 < n_min < n_max < inf``.
+    """
+    if not isinstance(psd, RoadPSD):
+        raise ValueError(f"psd must be a roadsurf.RoadPSD spectrum; got {type(psd).__name__}")
+    length = check_positive("length", length)
+    dx = check_positive("dx", dx)
+    if not psd.bounded:
+        raise ValueError(
+            f"psd must be band-limited (0 < n_min < n_max < inf) to generate a profile; "
+            f"got n_min={psd.n_min}, n_max={psd.n_max} cycles/m"
+        )
+    bound = 1.0 / (2.0 * psd.n_max)
+    if dx > bound * (1.0 + 1e-12):
+        raise ValueError(
+            f"dx must be <= 1/(2*n_max) = {bound:.6g} m so that the band up to "
+            f"n_max={psd.n_max} cycles/m is not aliased; got dx={dx}"
+        )
+    if length < dx:
+        raise ValueError(f"length must be >= dx={dx} m; got length={length}")
+    nx = round(length / dx) + 1
+    return length, dx, nx
+
+
+# ----------------------------------------------------------------------------
+# FFT synthesis (public building blocks)
+# ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class FFTGrid:
+    """Frequency grid of the FFT synthesis (see :func:`fft_grid`).
+
+    Attributes
+    ----------
+    n_fft : int
+        FFT length (samples per period); the period is ``n_fft * dx`` m.
+    nx : int
+        Number of profile samples kept (``nx <= n_fft``).
+    dx : float
+        Sample spacing, m.
+    dn : float
+        Frequency resolution ``1 / (n_fft dx)``, cycles/m.
+    k0 : int
+        Index, in the ``rfft`` array of length ``n_fft // 2 + 1``, of the
+        first band bin: ``n[i] = (k0 + i) * dn``.
+    n : ndarray, shape (nf,)
+        Centre frequencies of the bins that carry variance, cycles/m.
+    bin_variance : ndarray, shape (nf,)
+        Exact variance of ``Gd`` over each bin ``[n - dn/2, n + dn/2]``, m^2;
+        sums to ``psd.variance()``.
+    """
+
+    n_fft: int
+    nx: int
+    dx: float
+    dn: float
+    k0: int
+    n: np.ndarray = field(repr=False)
+    bin_variance: np.ndarray = field(repr=False)
+
+    @property
+    def nf(self) -> int:
+        """Number of band bins (length of the noise and coefficient vectors)."""
+        return int(self.n.size)
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        """Cosine amplitude of each bin, ``sqrt(2 * bin_variance)``, m; shape (nf,)."""
+        return np.sqrt(2.0 * self.bin_variance)
+
+    @property
+    def period(self) -> float:
+        """Period of the synthesised signal, ``n_fft * dx``, m."""
+        return self.n_fft * self.dx
+
+    @property
+    def x(self) -> np.ndarray:
+        """Sample positions ``i * dx``, m; shape (nx,)."""
+        return np.arange(self.nx) * self.dx
+
+
+def fft_grid(psd: RoadPSD, length: float, dx: float) -> FFTGrid:
+    """FFT frequency grid for a profile of ``length`` (m) sampled at ``dx`` (m).
+
+    Padding rule: the period ``T = n_fft * dx`` satisfies
+    ``T >= length + K / n_min`` with ``K = FFT_PAD_CYCLES = 8``, and ``n_fft``
+    is the next fast (5-smooth) FFT size. Reasons:
+
+    * resolution: ``dn = 1/T <= n_min / K``, so the lowest octave
+      ``[n_min, 2 n_min]`` (half the variance of a ``w = 2`` road) is split
+      into at least 8 bins and the ensemble PSD follows ``Gd`` there;
+    * no wrap-around: the synthesised signal is ``T``-periodic; the cyclic
+      distance between the profile's two ends is at least ``K / n_min``, where
+      the correlation of a band-limited ``w = 2`` ISO spectrum is below 1e-3
+      (0.08 % for the default band), so the profile's ends are independent.
+
+    Bin ``k`` of the real FFT is centred at ``k dn`` and covers
+    ``[(k - 1/2) dn, (k + 1/2) dn]``; its variance is the exact integral of
+    ``Gd`` over the part inside the band. The bins reach the Nyquist frequency
+    ``1/(2 dx) >= n_max`` (required), so the bin variances sum to
+    ``psd.variance()``. Only the contiguous run of bins with non-zero variance
+    is kept (``k0 .. k0 + nf - 1``).
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        Band-limited spectrum.
+    length : float
+        Profile length, m (``nx = round(length/dx) + 1`` samples).
+    dx : float
+        Sample spacing, m; must be ``<= 1/(2 n_max)``.
+
+    Returns
+    -------
+    FFTGrid
+    """
+    length, dx, nx = check_sampling(psd, length, dx)
+    period_min = (nx - 1) * dx + FFT_PAD_CYCLES / psd.n_min
+    n_fft = int(scipy.fft.next_fast_len(max(nx, math.ceil(period_min / dx - 1e-9)), real=True))
+    dn = 1.0 / (n_fft * dx)
+    n_half = n_fft // 2
+    k_lo = max(math.floor(psd.n_min / dn + 0.5), 1)
+    k_hi = min(math.ceil(psd.n_max / dn + 0.5), n_half + 1)  # exclusive
+    k = np.arange(k_lo, k_hi)
+    edges = (np.arange(k_lo, k_hi + 1) - 0.5) * dn
+    var = bin_variances(psd, edges)
+    nz = np.flatnonzero(var > 0)
+    first, last = (int(nz[0]), int(nz[-1]) + 1) if nz.size else (0, 0)
+    return FFTGrid(n_fft=n_fft, nx=nx, dx=dx, dn=dn, k0=k_lo + first, n=k[first:last] * dn,
+                   bin_variance=var[first:last])
+
+
+def spectral_noise(rng: np.random.Generator, nf: int,
+                   amplitudes: str = "deterministic") -> np.ndarray:
+    """Complex spectral noise ``xi`` with uniform phase and ``E|xi|^2 = 1``.
+
+    Draw order (a contract: :func:`profile` and the multi-track generators
+    rely on it to reproduce each other bit for bit):
+
+    * ``"deterministic"``: exactly one call ``u = rng.random(nf)``;
+      ``xi = exp(2j*pi*u)`` (``|xi| = 1``);
+    * ``"rayleigh"``: exactly one call ``g = rng.standard_normal(2*nf)``;
+      ``xi = (g[:nf] + 1j*g[nf:]) / sqrt(2)`` (complex Gaussian: Rayleigh
+      modulus, uniform phase, ``E|xi|^2 = 1``).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of randomness (its stream advances).
+    nf : int
+        Number of values (``FFTGrid.nf`` or the number of harmonics).
+    amplitudes : {"deterministic", "rayleigh"}
+        Amplitude model.
+
+    Returns
+    -------
+    ndarray of complex, shape (nf,)
+    """
+    check_in("amplitudes", amplitudes, AMPLITUDES)
+    if amplitudes == "deterministic":
+        u = rng.random(nf)
+        u *= 2.0 * np.pi
+        return np.cos(u) + 1j * np.sin(u)
+    g = rng.standard_normal(2 * nf)
+    g *= 1.0 / math.sqrt(2.0)
+    return g[:nf] + 1j * g[nf:]
+
+
+def fft_synthesize(grid: FFTGrid, coefficients: np.ndarray) -> np.ndarray:
+    """Synthesise ``z(x_i) = sum_k Re(c_k exp(2j pi n_k x_i))`` by one inverse real FFT.
+
+    Parameters
+    ----------
+    grid : FFTGrid
+        Grid from :func:`fft_grid`.
+    coefficients : array_like of complex, shape (..., nf)
+        Complex cosine amplitudes ``c_k`` (m) of the band bins; for one profile
+        ``c = grid.amplitude * spectral_noise(rng, grid.nf, amplitudes)``. A
+        coefficient at the Nyquist bin contributes ``Re(c) cos(pi i)`` (its
+        ensemble variance is still ``E|c|^2 / 2`` for a uniform phase).
+
+    Returns
+    -------
+    ndarray, shape (..., nx)
+        Heights at ``x = i * dx``, m: the first ``nx`` samples of the period
+        (irfft over the last axis, truncated). Each leading index is
+        transformed independently with the same arithmetic as a 1-D call.
+    """
+    c = np.asarray(coefficients)
+    if c.shape[-1:] != (grid.nf,):
+        raise ValueError(
+            f"coefficients must have shape (..., {grid.nf}) (grid.nf); got {c.shape}"
+        )
+    spec = np.zeros((*c.shape[:-1], grid.n_fft // 2 + 1), dtype=complex)
+    # irfft with norm="forward": z = X_0 + 2 sum Re(X_k e^{..}) (+ X_Nyq (-1)^i)
+    spec[..., grid.k0:grid.k0 + grid.nf] = c
+    spec[..., grid.k0:grid.k0 + grid.nf] *= 0.5
+    if grid.n_fft % 2 == 0 and grid.k0 + grid.nf == grid.n_fft // 2 + 1:
+        spec[..., -1] *= 2.0
+    if spec.ndim == 1:
+        return scipy.fft.irfft(spec, n=grid.n_fft, norm="forward")[:grid.nx].copy()
+    out = np.empty((*c.shape[:-1], grid.nx))
+    for idx in np.ndindex(*c.shape[:-1]):  # row by row: bit-identical to the 1-D call
+        out[idx] = scipy.fft.irfft(spec[idx], n=grid.n_fft, norm="forward")[:grid.nx]
+    return out
+
+
+# ----------------------------------------------------------------------------
+# Harmonic superposition
+# ----------------------------------------------------------------------------
+
+def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarray,
+                        chunk: int = 4_000_000) -> np.ndarray:
+    """``z(x) = sum_k Re(c_k exp(2j pi f_k x))`` by direct summation, vectorised in chunks.
+
+    Parameters
+    ----------
+    x : ndarray, shape (nx,)
+        Positions, m.
+    freqs : ndarray, shape (m,)
+        Frequencies, cycles/m.
+    coefficients : ndarray of complex, shape (m,)
+        Complex amplitudes, m.
+    chunk : int
+        Maximum number of ``cos`` evaluations held in memory at once.
+
+    Returns
+    -------
+    ndarray, shape (nx,)
+    """
+    x = np.asarray(x, dtype=float)
+    amp = np.abs(coefficients)
+    ph = np.angle(coefficients)
+    w = 2.0 * np.pi * np.asarray(freqs, dtype=float)
+    out = np.empty(x.size)
+    rows = max(1, chunk // max(w.size, 1))
+    for s in range(0, x.size, rows):
+        arg = np.multiply.outer(x[s:s + rows], w)
+        arg += ph
+        np.cos(arg, out=arg)
+        out[s:s + rows] = arg @ amp
+    return out
+
+
+def harmonic_bins(psd: RoadPSD, n_harmonics: int) -> np.ndarray:
+    """Log-spaced bin edges over ``[n_min, n_max]``, shape (n_harmonics + 1,), cycles/m."""
+    return np.geomspace(psd.n_min, psd.n_max, n_harmonics + 1)
+
+
+# ----------------------------------------------------------------------------
+# Profile
+# ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """A longitudinal road profile ``z(x)``.
+
+    Attributes
+    ----------
+    x : ndarray, shape (nx,)
+        Uniformly spaced positions, m, from 0 for generated profiles.
+    z : ndarray, shape (nx,)
+        Heights, m, positive upwards.
+    psd : RoadPSD or None
+        Target spectrum (None for a measured profile).
+    method : str or None
+        ``"fft"``, ``"harmonic"``, or None for a measured profile.
+    amplitudes : str or None
+        ``"deterministic"`` or ``"rayleigh"``.
+    seed : dict or None
+        How to reproduce the draw: ``{"entropy": int, "spawn_key": [...]}``
+        (feed ``numpy.random.SeedSequence(entropy, spawn_key=spawn_key)``), or
+        ``{"generator": True}`` when a Generator was passed (not reproducible
+        from the metadata alone).
+    meta : dict
+        Any other JSON-serialisable metadata (e.g. read from a file).
+
+    The arrays are read-only.
+    """
+
+    x: np.ndarray
+    z: np.ndarray
+    psd: RoadPSD | None = None
+    method: str | None = None
+    amplitudes: str | None = None
+    seed: dict[str, Any] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        x = np.array(self.x, dtype=float)
+        z = np.array(self.z, dtype=float)
+        if x.ndim != 1 or x.shape != z.shape:
+            raise ValueError(
+                f"x and z must be 1-D arrays of the same shape; got {x.shape} and {z.shape}"
+            )
+        x.setflags(write=False)
+        z.setflags(write=False)
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "z", z)
+
+    @property
+    def nx(self) -> int:
+        """Number of samples."""
+        return int(self.x.size)
+
+    @property
+    def dx(self) -> float:
+        """Mean sample spacing, m."""
+        return float((self.x[-1] - self.x[0]) / (self.x.size - 1)) if self.x.size > 1 else 0.0
+
+    @property
+    def length(self) -> float:
+        """Span ``x[-1] - x[0]``, m."""
+        return float(self.x[-1] - self.x[0])
+
+    def rms(self) -> float:
+        """Root-mean-square height about the mean, m."""
+        return float(np.std(self.z))
+
+    def estimate_psd(self, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Welch PSD estimate ``(n, gd)`` (cycles/m, m^3); see :func:`roadsurf.estimate_psd`."""
+        return estimate_psd(self.x, self.z, **kwargs)
+
+    def classify(self, **kwargs: Any) -> Classification:
+        """ISO 8608 classification of the profile; see :func:`roadsurf.classify`."""
+        return classify(self.x, self.z, **kwargs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable metadata (no arrays): psd, method, amplitudes, seed, sampling."""
+        d: dict[str, Any] = dict(self.meta)
+        d.update({"nx": self.nx, "dx_m": self.dx, "length_m": self.length})
+        if self.psd is not None:
+            d["psd"] = self.psd.to_dict()
+            cls = getattr(self.psd, "road_class", None)
+            if cls is not None:
+                d["road_class"] = cls
+        if self.method is not None:
+            d["method"] = self.method
+        if self.amplitudes is not None:
+            d["amplitudes"] = self.amplitudes
+        if self.seed is not None:
+            d["seed"] = self.seed
+        return d
+
+    @classmethod
+    def from_dict(cls, x: Any, z: Any, meta: dict[str, Any]) -> Profile:
+        """Rebuild a profile from arrays and :meth:`to_dict` metadata."""
+        meta = dict(meta)
+        psd_d = meta.pop("psd", None)
+        psd = psd_from_dict(psd_d) if isinstance(psd_d, dict) else None
+        method = meta.pop("method", None)
+        amplitudes = meta.pop("amplitudes", None)
+        seed = meta.pop("seed", None)
+        for k in ("nx", "dx_m", "length_m", "road_class"):
+            meta.pop(k, None)
+        return cls(x=x, z=z, psd=psd, method=method, amplitudes=amplitudes,
+                   seed=seed if isinstance(seed, dict) else None, meta=meta)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the profile; the format follows the suffix (``.csv``, ``.npz``, ``.json``).
+
+        See :func:`roadsurf.io.write_profile`.
+        """
+        from . import io
+
+        return io.write_profile(path, self)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Profile:
+        """Read a profile written by :meth:`save` (or any valid ``x_m,z_m`` CSV)."""
+        from . import io
+
+        return io.read_profile(path)
+
+    def __repr__(self) -> str:
+        what = repr(self.psd) if self.psd is not None else "measured"
+        return (f"Profile(nx={self.nx}, dx={self.dx:.6g} m, length={self.length:.6g} m, "
+                f"rms={self.rms() * 1e3:.4g} mm, {what}, method={self.method!r})")
+
+
+def _seed_record(seed: SeedLike) -> tuple[np.random.Generator, dict[str, Any]]:
+    """Generator for ``seed`` (identical to ``as_generator(seed)``) and its metadata."""
+    if isinstance(seed, np.random.Generator):
+        return seed, {"generator": True}
+    ss = as_seed_sequence(seed)
+    rec = {"entropy": int(ss.entropy) if not isinstance(ss.entropy, (list, tuple))
+           else [int(e) for e in ss.entropy],
+           "spawn_key": [int(k) for k in ss.spawn_key]}
+    return as_generator(ss), rec
+
+
+def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
+            method: str = "fft", amplitudes: str = "deterministic",
+            n_harmonics: int | None = None) -> Profile:
+    """Generate a random road profile with one-sided displacement PSD ``psd``.
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        Band-limited target spectrum ``Gd(n)`` (m^3), e.g. ``ISO8608("C")``.
+    length : float
+        Length, m (> 0). ``nx = round(length / dx) + 1`` samples at
+        ``x = i * dx``.
+    dx : float
+        Spacing, m; ``0 < dx <= 1/(2 n_max)`` (no aliasing of the band).
+    seed : int, SeedSequence, Generator or None
+        Randomness. Same seed and inputs give a bit-identical profile. ``None``
+        draws fresh entropy, recorded in ``Profile.seed`` so the profile can be
+        reproduced.
+    method : {"fft", "harmonic"}
+        ``"fft"``: spectral synthesis on a padded FFT period (:func:`fft_grid`).
+        ``"harmonic"``: ``n_harmonics`` cosines, one per log-spaced bin of
+        ``[n_min, n_max]``, frequency uniform within its bin (not periodic).
+    amplitudes : {"deterministic", "rayleigh"}
+        ``"deterministic"``: each bin's amplitude is ``sqrt(2 var_k)`` and only
+        the phase is random (the classic random-phase method; a realisation's
+        spectrum is smooth). ``"rayleigh"``: complex Gaussian coefficients,
+        i.e. a Gaussian process (amplitudes Rayleigh-distributed). Both have
+        the same ensemble variance and PSD.
+    n_harmonics : int, optional
+        Number of harmonics of ``method="harmonic"`` (default 1024, i.e. bins
+        0.54 % wide over the ISO band: the ensemble PSD, which is the
+        bin-averaged ``Gd``, matches a ``w = 2`` law within 0.5 %).
+
+    Returns
+    -------
+    Profile
+        ``x`` (nx,), m; ``z`` (nx,), m; with ``psd``, ``method``,
+        ``amplitudes`` and ``seed`` metadata.
+
+    Notes
+    -----
+    Draw order (a contract, see :func:`spectral_noise`): ``rng =
+    as_generator(seed)``; ``fft``: ``xi = spectral_noise(rng, grid.nf,
+    amplitudes)``, ``z = fft_synthesize(grid, grid.amplitude * xi)``.
+    ``harmonic``: ``xi = spectral_noise(rng, n_harmonics, amplitudes)`` then
+    ``u = rng.random(n_harmonics)`` (the jitter: frequency ``lo_k + u_k
+    (hi_k - lo_k)``).
+
+    Examples
+    --------
+    >>> import roadsurf as rs
+    >>> p = rs.profile(rs.ISO8608("C"), length=200.0, dx=0.05, seed=1)
+    >>> p.x.shape, p.z.shape
+    ((4001,), (4001,))
+    """
+    check_in("method", method, METHODS)
+    check_in("amplitudes", amplitudes, AMPLITUDES)
+    length, dx, nx = check_sampling(psd, length, dx)
+    if method == "harmonic":
+        if n_harmonics is None:
+            n_harmonics = DEFAULT_HARMONICS
+        if not (isinstance(n_harmonics, (int, np.integer)) and not isinstance(n_harmonics, bool)
+                and n_harmonics >= 1):
+            raise ValueError(f"n_harmonics must be an integer >= 1; got {n_harmonics!r}")
+    elif n_harmonics is not None:
+        raise ValueError(
+            f"n_harmonics applies to method='harmonic' only; got n_harmonics={n_harmonics!r} "
+            f"with method={method!r}"
+        )
+    rng, rec = _seed_record(seed)
+    x = np.arange(nx) * dx
+    if method == "fft":
+        grid = fft_grid(psd, length, dx)
+        xi = spectral_noise(rng, grid.nf, amplitudes)
+        z = fft_synthesize(grid, grid.amplitude * xi)
+    else:
+        m = int(n_harmonics)
+        edges = harmonic_bins(psd, m)
+        var = bin_variances(psd, edges)
+        xi = spectral_noise(rng, m, amplitudes)
+        u = rng.random(m)
+        freqs = edges[:-1] + u * np.diff(edges)
+        z = harmonic_synthesize(x, freqs, np.sqrt(2.0 * var) * xi)
+    meta: dict[str, Any] = {}
+    if method == "harmonic":
+        meta["n_harmonics"] = int(n_harmonics)
+    return Profile(x=x, z=z, psd=psd, method=method, amplitudes=amplitudes, seed=rec,
+                   meta=meta)
+
