@@ -1,0 +1,195 @@
+"""Girder decks, bearings, damping, presets and imported matrices."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.io
+import scipy.sparse as sp
+
+from vbi_backends.bridges.deck import girder_deck, slab
+from vbi_backends.bridges.frame import FrameSection
+from vbi_backends.bridges.matrices import from_matrices
+from vbi_backends.bridges.presets import continuous_slab, girder_bridge
+
+GIRDER = FrameSection.rectangle(0.5, 1.2, E=3.5e10, density=2500.0)
+
+
+def test_girder_deck_composite_beam():
+    # 4 girders under a 0.2 m deck, offset 0.7 m: transformed-section beam theory.
+    # Residual differences come from shear lag / transverse distribution and the
+    # deck's plate action, a few 0.1 % at this width/span; bound 2 %.
+    L = 30.0
+    br = girder_deck([L], 10.0, 4, GIRDER, 0.2, 0.7, mesh=(30, 8))
+    EI, m = br.equivalent_beam_properties()
+    f, _ = br.eigen(1)
+    assert f[0] == pytest.approx(math.pi / (2 * L**2) * math.sqrt(EI / m), rel=0.02)
+    P = 1e5
+    load = sum(br.point_load(L / 2, y, -P / 4) for y in br.girder_y)
+    u = br.static(load)
+    w = float((br.deck_interpolation([L / 2], [0.0]) @ u)[0])
+    assert w == pytest.approx(-P * L**3 / (48 * EI), rel=0.02)
+    # total section moment is statically determinate: P L / 4 at midspan (nodal load, so the
+    # one-sided reconstruction is exact) and P L / 8 at the quarter point
+    mom = br.moment_interpolation([L / 2, L / 4]) @ u
+    assert mom == pytest.approx([P * L / 4, P * L / 8], rel=1e-6)
+
+
+def test_girder_offset_stiffens():
+    # composite action through the rigid offsets: zero offset = non-composite, far softer
+    a = girder_deck([20.0], 8.0, 3, GIRDER, 0.2, 0.0, mesh=(20, 6)).eigen(1)[0][0]
+    b = girder_deck([20.0], 8.0, 3, GIRDER, 0.2, 0.7, mesh=(20, 6)).eigen(1)[0][0]
+    assert b > 1.3 * a
+
+
+def test_bearing_springs_rigid_body_frequency():
+    # a very stiff slab on soft line bearings bounces at sqrt(k_total / m)
+    L, W, t, kb = 10.0, 2.0, 0.5, 1e5
+    br = slab(L, W, t, E=1e14, nu=0.0, density=2500.0, mesh=(10, 2), bearing_stiffness=kb)
+    f, _ = br.eigen(1)
+    k_total = 2 * kb * W                      # two support lines of width W
+    m = 2500.0 * t * W * L
+    assert f[0] == pytest.approx(math.sqrt(k_total / m) / (2 * math.pi), rel=1e-4)
+
+
+def test_rayleigh_damping_targets():
+    br = slab(20.0, 4.0, 0.6, mesh=(20, 4), damping=0.03)
+    f, phi = br.eigen(2)
+    zeta = np.einsum("ij,ij->j", phi, br.C @ phi) / (2 * 2 * math.pi * f)
+    assert zeta == pytest.approx([0.03, 0.03], rel=1e-6)
+
+
+@pytest.mark.parametrize("factory, f_doc", [
+    (girder_bridge, [4.838, 5.745, 9.225]),
+    (continuous_slab, [4.596, 7.536, 9.046]),
+])
+def test_presets_documented_frequencies(factory, f_doc):
+    # the values listed in docs/fem.md (default meshes), to the 4 digits printed there
+    br = factory()
+    f, _ = br.eigen(3)
+    assert f == pytest.approx(f_doc, abs=1.5e-3)
+
+
+def test_preset_girder_bridge_vs_beam_theory():
+    # independent check of the preset's first mode: composite beam, simply supported
+    br = girder_bridge()
+    EI, m = br.equivalent_beam_properties()
+    f1 = math.pi / (2 * 25.0**2) * math.sqrt(EI / m)
+    # diaphragm mass and shear lag lower it slightly; 2 % bound
+    assert br.eigen(1)[0][0] == pytest.approx(f1, rel=0.02)
+
+
+def test_preset_continuous_slab_vs_beam_theory():
+    # 3-span continuous beam 15-20-15 m: first frequency parameter from the exact
+    # transcendental equation, solved here by a fine Euler-Bernoulli FE beam (200 el.)
+    br = continuous_slab()
+    EI, m = br.equivalent_beam_properties()
+    fb = _continuous_beam_f1([15.0, 20.0, 15.0], EI * 1 / (1 - 0.2**2), m)
+    # plate: D W = E t^3 W / (12 (1 - nu^2)) for a wide slab; 2 % for the plate/beam difference
+    assert br.eigen(1)[0][0] == pytest.approx(fb, rel=0.02)
+
+
+def _continuous_beam_f1(spans, EI, m, n_el=200):
+    import scipy.linalg as sla
+    L = sum(spans)
+    x = np.linspace(0, L, n_el + 1)
+    h = L / n_el
+    nd = 2 * (n_el + 1)
+    K = np.zeros((nd, nd))
+    M = np.zeros((nd, nd))
+    ke = EI / h**3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                               [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]])
+    me = m * h / 420 * np.array([[156, 22 * h, 54, -13 * h],
+                                 [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+                                 [54, 13 * h, 156, -22 * h],
+                                 [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
+    for e in range(n_el):
+        d = np.arange(2 * e, 2 * e + 4)
+        K[np.ix_(d, d)] += ke
+        M[np.ix_(d, d)] += me
+    sup = np.concatenate([[0.0], np.cumsum(spans)])
+    fixed = [2 * int(np.argmin(np.abs(x - s))) for s in sup]
+    free = np.setdiff1d(np.arange(nd), fixed)
+    lam = sla.eigh(K[np.ix_(free, free)], M[np.ix_(free, free)], eigvals_only=True,
+                   subset_by_index=[0, 0])
+    return math.sqrt(lam[0]) / (2 * math.pi)
+
+
+def test_from_matrices_roundtrip_mtx(tmp_path):
+    br = slab(12.0, 3.0, 0.4, mesh=(12, 3))
+    scipy.io.mmwrite(str(tmp_path / "M.mtx"), br.M, symmetry="symmetric")
+    scipy.io.mmwrite(str(tmp_path / "K.mtx"), br.K, symmetry="symmetric")
+    # deck nodes = every mesh node; the supported ones (w restrained) get -1
+    X, Y = np.meshgrid(br.x_nodes, br.y_nodes)
+    wd = br.free_index[3 * np.arange(X.size)]
+    imp = from_matrices(str(tmp_path / "M.mtx"), str(tmp_path / "K.mtx"),
+                        coordinates=np.stack([X.ravel(), Y.ravel()], axis=1), deck_dofs=wd)
+    assert (imp.x_start, imp.x_end, imp.y_min, imp.y_max) == (0.0, 12.0, -1.5, 1.5)
+    assert imp.dimension == 2 and imp.n_dof == br.n_dof
+    f0, _ = br.eigen(4)
+    f1, _ = imp.eigen(4)
+    assert f1 == pytest.approx(f0, rel=1e-10)
+    # a load at a node: both interpolations put it on the same DOF
+    x, y = br.x_nodes[6], br.y_nodes[1]
+    u0 = br.static(br.point_load(x, y, -1e4))
+    u1 = imp.static(imp.point_load(x, y, -1e4))
+    assert np.allclose(u0, u1, rtol=1e-9, atol=1e-15)
+    # barycentric weights sum to 1 inside; near a support part goes to restrained nodes
+    rows = imp.deck_interpolation(np.array([5.3, 0.5]), np.array([0.2, 0.0]))
+    s = np.asarray(rows.sum(axis=1)).ravel()
+    assert s[0] == pytest.approx(1.0) and 0 < s[1] < 1
+
+
+def test_from_matrices_beam_line():
+    # a line of deck nodes: 1D interpolation, dimension 1
+    n = 5
+    K = sp.diags([np.full(n, 2.0), np.full(n - 1, -1.0), np.full(n - 1, -1.0)], [0, 1, -1])
+    M = sp.eye(n)
+    br = from_matrices(M, K * 1e6, coordinates=np.arange(1.0, n + 1), deck_dofs=np.arange(n))
+    assert br.dimension == 1 and br.x_start == 1.0 and br.x_end == 5.0
+    row = br.deck_interpolation(np.array([2.25]), np.array([0.0])).toarray()[0]
+    assert row == pytest.approx([0, 0.75, 0.25, 0, 0])
+
+
+@pytest.mark.parametrize("case, match", [
+    ("size", "same shape"),
+    ("asym", "symmetric"),
+    ("negmass", "M must be positive"),
+    ("indefinite", "non-positive pivot"),
+    ("dofs", "deck_dofs"),
+    ("dup", "duplicate"),
+])
+def test_from_matrices_bad_input(case, match):
+    n = 4
+    K = sp.diags([np.full(n, 2.0), np.full(n - 1, -1.0), np.full(n - 1, -1.0)], [0, 1, -1])
+    M = sp.eye(n).tocsr()
+    coords = np.array([[0.0, -1], [1.0, -1], [0.0, 1], [1.0, 1]])
+    dofs = np.arange(n)
+    if case == "size":
+        M = sp.eye(n + 1)
+    elif case == "asym":
+        K = K.tolil()
+        K[0, 1] = -1.5
+    elif case == "negmass":
+        M = sp.diags([1.0, -1.0, 1.0, 1.0])
+    elif case == "indefinite":
+        M = sp.csr_matrix(np.array([[1.0, 2, 0, 0], [2, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]))
+    elif case == "dofs":
+        dofs = np.array([0, 1, 2, 7])
+    elif case == "dup":
+        coords = np.array([[0.0, -1], [1.0, -1], [0.0, 1], [0.0, 1]])
+    with pytest.raises(ValueError, match=match):
+        from_matrices(M, K, coordinates=coords, deck_dofs=dofs)
+
+
+def test_girder_deck_bad_input():
+    with pytest.raises(ValueError, match="n_girders"):
+        girder_deck([20.0], 8.0, 0, GIRDER, 0.2, 0.7)
+    with pytest.raises(ValueError, match="ny"):
+        girder_deck([20.0], 8.0, 4, GIRDER, 0.2, 0.7, mesh=(20, 6))
+    with pytest.raises(ValueError, match="girder"):
+        girder_deck([20.0], 8.0, 2, "I-beam", 0.2, 0.7)
+    with pytest.raises(ValueError, match="girder_offset"):
+        girder_deck([20.0], 8.0, 2, GIRDER, 0.2, -0.7)
