@@ -39,6 +39,7 @@ from .psd import (
     iso_class,
     psd_from_dict,
 )
+from .surface import Surface, surface, surface_at
 
 _LAZY_MODULES = ("io", "plot", "cli")
 
@@ -51,6 +52,6 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "IsotropicSpectrum",
-    "Profile", "RoadPSD", "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd", "iso_class",
-    "isotropic_spectrum", "profile", "psd_from_dict",
+    "Profile", "RoadPSD", "Surface", "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd",
+    "iso_class", "isotropic_spectrum", "profile", "psd_from_dict", "surface", "surface_at",
 ]

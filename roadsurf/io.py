@@ -422,3 +422,224 @@ def read_profile(path: str | os.PathLike[str], *, fmt: str | None = None) -> Pro
 # OpenCRG (write_crg / read_crg): section reserved for the surfaces engineer.
 # Append the OpenCRG reader/writer below this line.
 # ============================================================================
+
+# The functions below read and write 2D road surfaces (roadsurf.surface.Surface):
+# OpenCRG through the `pyopencrg` package (extra "crg"; the format is never
+# hand-written here) and NPZ.
+
+#: Surface file formats of :func:`write_surface` / :func:`read_surface`, by suffix.
+SURFACE_FORMATS = (".crg", ".npz")
+#: OpenCRG data formats (pyopencrg): binary float32 / float64, text single / double.
+CRG_FORMATS = ("KRBI", "KDBI", "LRFI", "LDFI")
+_CRG_META_TAG = "roadsurf-meta"
+_CRG_CHUNK = 48
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .surface import Surface
+
+
+def _pyopencrg() -> Any:
+    try:
+        import pyopencrg
+    except ImportError:  # pragma: no cover - the extra is not installed
+        raise ValueError(
+            "OpenCRG files need the optional package pyopencrg: pip install 'roadsurf-vbi[crg]'"
+        ) from None
+    return pyopencrg
+
+
+def _check_surface(surface: Any) -> Surface:
+    from .surface import Surface
+
+    if not isinstance(surface, Surface):
+        raise ValueError(f"surface must be a roadsurf Surface; got {type(surface).__name__}")
+    return surface
+
+
+def _crg_comments(meta: Mapping[str, Any]) -> list[str]:
+    """Metadata as numbered ``$CT`` lines (short, space-free JSON chunks)."""
+    text = json.dumps(to_jsonable(dict(meta)), separators=(",", ":"), allow_nan=False)
+    chunks = [text[i:i + _CRG_CHUNK] for i in range(0, len(text), _CRG_CHUNK)] or [""]
+    return ["written by roadsurf (stochastic road surfaces); heights z in m relative to a "
+            "straight, flat reference line",
+            *(f"{_CRG_META_TAG} {i:04d} {c}" for i, c in enumerate(chunks))]
+
+
+def _crg_meta(comments: Sequence[str]) -> dict[str, Any]:
+    parts = []
+    for line in comments:
+        s = str(line).strip()
+        if s.startswith(_CRG_META_TAG + " "):
+            fields = s.split(" ", 2)
+            if len(fields) == 3 and fields[1].isdigit():
+                parts.append((int(fields[1]), fields[2]))
+    if not parts:
+        return {}
+    try:
+        meta = json.loads("".join(c for _, c in sorted(parts)))
+    except json.JSONDecodeError:
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def write_crg(surface: Surface, path: str | os.PathLike[str], fmt: str = "KRBI") -> Path:
+    """Write a surface to an OpenCRG file (``.crg``) with ``pyopencrg``.
+
+    The grid is stored as OpenCRG's elevation grid ``z[u, v]`` relative to a
+    straight, flat reference line along x: ``u = x`` (``u_inc = dx``,
+    ``u_start = x[0]``), ``v = y`` (the surface's lateral positions, positive
+    to the left, as in OpenCRG). The surface metadata (spectrum, method,
+    seed) is stored as JSON in the ``$CT`` comment block and restored by
+    :func:`read_crg`. The file is written to a temporary file in the same
+    folder and renamed: a failed write leaves no partial file.
+
+    Parameters
+    ----------
+    surface : Surface
+        Surface with uniformly spaced ``x``.
+    path : path-like
+        Output file (conventionally ``.crg``).
+    fmt : {"KRBI", "KDBI", "LRFI", "LDFI"}, default "KRBI"
+        Data format: binary float32 (default; heights rounded to float32, i.e.
+        ~1e-9 m on road roughness), binary float64, text single, text double.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        Unknown ``fmt``; ``x`` not uniformly spaced; unwritable path.
+    """
+    from .cli import atomic_path
+
+    s = _check_surface(surface)
+    f = str(fmt).upper() if isinstance(fmt, str) else fmt
+    if f not in CRG_FORMATS:
+        raise ValueError(f"fmt must be one of {', '.join(CRG_FORMATS)}; got {fmt!r}")
+    d = np.diff(s.x)
+    dx = s.dx
+    if np.max(np.abs(d - dx)) > UNIFORM_RTOL * dx:
+        raise ValueError("surface.x must be uniformly spaced to be written as OpenCRG "
+                         f"(steps from {d.min():.6g} to {d.max():.6g} m)")
+    crg = _pyopencrg()
+    road = crg.CrgRoad(np.ascontiguousarray(s.z.T), u_inc=dx, v=np.asarray(s.y),
+                       u_start=float(s.x[0]), comments=_crg_comments(s.to_dict()))
+    with atomic_path(path, "path") as tmp:
+        road.save(str(tmp), fmt=f)
+    return Path(path)
+
+
+def read_crg(path: str | os.PathLike[str]) -> Surface:
+    """Read an OpenCRG file (any of KRBI, KDBI, LRFI, LDFI) as a :class:`Surface`.
+
+    ``x = u`` (the cross-section positions), ``y = v`` (the long-section
+    positions, positive to the left), ``z`` = the elevation grid transposed
+    to ``(ny, nx)``: heights relative to the reference line, i.e. the road
+    roughness, without the reference line's slope and banking (recorded in
+    ``meta["crg_reference"]``). Metadata written by :func:`write_crg` is
+    restored (spectrum, method, seed).
+
+    Raises
+    ------
+    ValueError
+        Missing or unreadable file, a file pyopencrg rejects, or a grid with
+        missing values (NaN).
+    """
+    from .surface import Surface
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"path {str(p)!r} does not exist or is not a file")
+    crg = _pyopencrg()
+    try:
+        road = crg.read(str(p))
+    except (ValueError, OSError) as exc:
+        raise ValueError(f"{p}: not a readable OpenCRG file ({exc})") from None
+    z = np.asarray(road.z, dtype=float)
+    if not np.all(np.isfinite(z)):
+        raise ValueError(f"{p}: the OpenCRG grid has {int(np.sum(~np.isfinite(z)))} missing "
+                         "(NaN) values; fill them first (e.g. pyopencrg CrgRoad.fill_nan)")
+    meta = _crg_meta(road.comments)
+    slope = np.asarray(road.slope, dtype=float)
+    banking = np.asarray(road.banking, dtype=float)
+    meta["crg_reference"] = {
+        "straight": bool(road.is_straight),
+        "max_abs_slope": float(np.max(np.abs(slope))) if slope.size else 0.0,
+        "max_abs_banking": float(np.max(np.abs(banking))) if banking.size else 0.0,
+    }
+    meta["source_file"] = str(p)
+    try:
+        return Surface.from_dict(np.asarray(road.u, float), np.asarray(road.v, float), z.T, meta)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{p}: invalid surface ({exc})") from None
+
+
+def write_surface(path: str | os.PathLike[str], surface: Surface, *,
+                  fmt: str | None = None) -> Path:
+    """Write a surface; the format follows the suffix (``.npz`` or ``.crg``).
+
+    NPZ holds ``x_m`` (nx,), ``y_m`` (ny,), ``z_m`` (ny, nx) and ``__meta__``
+    (metadata as a JSON string; read without pickle). ``.crg`` calls
+    :func:`write_crg` (KRBI). Written atomically (temporary file + rename).
+
+    Raises
+    ------
+    ValueError
+        Unknown suffix or unwritable path.
+    """
+    from .cli import atomic_path
+
+    s = _check_surface(surface)
+    p = Path(path)
+    suffix = (fmt if fmt is not None else p.suffix).lower()
+    suffix = suffix if suffix.startswith(".") else "." + suffix
+    if suffix not in SURFACE_FORMATS:
+        raise ValueError(f"surface file format of {str(p)!r} must be one of "
+                         f"{', '.join(SURFACE_FORMATS)} (from the suffix or fmt=); got {suffix!r}")
+    if suffix == ".crg":
+        return write_crg(s, p)
+    md = json.dumps(to_jsonable(s.to_dict()), allow_nan=False)
+    with atomic_path(p, "path") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, x_m=s.x, y_m=s.y, z_m=s.z, **{_META_KEY: np.array(md)})
+    return p
+
+
+def read_surface(path: str | os.PathLike[str], *, fmt: str | None = None) -> Surface:
+    """Read a surface written by :func:`write_surface` (``.npz``) or any ``.crg`` file.
+
+    Raises
+    ------
+    ValueError
+        Missing file, unknown suffix, missing arrays or inconsistent shapes.
+    """
+    from .surface import Surface
+
+    p = Path(path)
+    suffix = (fmt if fmt is not None else p.suffix).lower()
+    suffix = suffix if suffix.startswith(".") else "." + suffix
+    if suffix not in SURFACE_FORMATS:
+        raise ValueError(f"surface file format of {str(p)!r} must be one of "
+                         f"{', '.join(SURFACE_FORMATS)} (from the suffix or fmt=); got {suffix!r}")
+    if suffix == ".crg":
+        return read_crg(p)
+    if not p.is_file():
+        raise ValueError(f"path {str(p)!r} does not exist or is not a file")
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            missing = [k for k in ("x_m", "y_m", "z_m") if k not in data.files]
+            if missing:
+                raise ValueError(f"{p}: missing arrays {', '.join(missing)} (need x_m, y_m, z_m)")
+            x, y, z = data["x_m"], data["y_m"], data["z_m"]
+            meta = json.loads(str(data[_META_KEY])) if _META_KEY in data.files else {}
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{p}: not a readable surface NPZ file ({exc})") from None
+    try:
+        return Surface.from_dict(x, y, z, meta if isinstance(meta, dict) else {})
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{p}: invalid surface ({exc})") from None
+
+
+__all__ += ["CRG_FORMATS", "SURFACE_FORMATS", "read_crg", "read_surface", "write_crg",
+            "write_surface"]
