@@ -1,13 +1,35 @@
 """vbi_backends: vehicle-bridge interaction on roadsurf road profiles.
 
 Pluggable interaction backends (coupled FEM deck + 3D truck, modal, planar
-pitch-plane, vertical-only) behind one ``Scenario -> Result`` contract.
+pitch-plane, vertical-only) behind one ``Scenario -> Result`` contract::
+
+    import vbi_backends as vbi
+    br = vbi.bridges.beam(spans=[25.0], EI=4.865e10, mass_per_length=18358.0)
+    sc = vbi.Scenario(bridge=br, vehicle=vbi.vehicles.h20_44(), speed=20.0)
+    res = vbi.simulate(sc, backend="planar")
+    res.daf()
 """
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from . import bridges
+from . import bridges, vehicles
+from .backends import Backend, backends, get_backend, register, simulate
+from .result import Liftoff, Result
+from .scenario import Bump, Scenario, VehiclePass
 
-__all__ = ["bridges"]
+__all__ = [
+    "Backend",
+    "Bump",
+    "Liftoff",
+    "Result",
+    "Scenario",
+    "VehiclePass",
+    "backends",
+    "bridges",
+    "get_backend",
+    "register",
+    "simulate",
+    "vehicles",
+]

@@ -7,5 +7,6 @@ docstring for the contract the backends rely on).
 from __future__ import annotations
 
 from .base import Bridge, rayleigh_coefficients
+from .beam import BeamBridge, beam
 
-__all__ = ["Bridge", "rayleigh_coefficients"]
+__all__ = ["BeamBridge", "Bridge", "beam", "rayleigh_coefficients"]

@@ -1,0 +1,597 @@
+"""The shared coupled vehicle-bridge time integrator (any Bridge, any Vehicle).
+
+Used by the ``planar`` and ``vertical`` backends (beams) and reusable by 3D
+deck backends: call :func:`solve_coupled` with the scenario and the vehicles
+(one per pass, already reduced as the backend wants).
+
+Equations (bridge DOFs ``u``, vehicle DOFs ``q``, contact forces ``P``)
+------------------------------------------------------------------------
+::
+
+    Mb u'' + Cb u' + Kb u = - sum_w N_w(t)^T P_w                (deck, P pushes down)
+    Mv q'' + Cv q' + Kv q =   sum_w W_w^T (P_w - P0_w)          (vehicles)
+    P_w = max(0, P0_w + kt_w d_w + ct_w d_w'),  d_w = r_w + N_w u - W_w q
+
+``N_w(t)`` is the deck interpolation row at wheel ``w``'s position (zero off
+the deck: on the approach the road is rigid), ``r_w`` the road (+ bumps)
+under the wheel, ``P0`` the static wheel loads. Moving forces (vehicles
+without DOFs) apply ``P = P0``. In the tyre rate ``d'`` the convective term
+``v (dN/dx) u`` (deck slope times speed) is neglected; it only multiplies the
+tyre damping ``ct``.
+
+Time integration
+----------------
+Newmark average acceleration (``beta = 1/4, gamma = 1/2``), or HHT-alpha
+(``alpha`` in ``[-1/3, 0]``, ``beta = (1 - alpha)^2 / 4``,
+``gamma = 1/2 - alpha``) for numerical damping of high modes, applied to the
+whole coupled system (the tyre forces are internal forces of the coupled
+system and get the same ``(1 + alpha)/-alpha`` weighting).
+
+The bridge effective matrix ``Kb* = Mb/(beta dt^2) + (1+alpha) gamma/(beta dt) Cb
++ (1+alpha) Kb`` is constant: it is factorised ONCE (banded Cholesky,
+:func:`scipy.linalg.cholesky_banded`, after a reverse Cuthill-McKee
+renumbering when that narrows the band). The wheels couple through a low-rank
+Schur complement: per step, one back-substitution for the load vector and one
+per wheel on the deck (``Kb*^-1 N_w^T``); the contact forces then solve a small
+``n_contact x n_contact`` system. Unilateral contact by an active set iterated
+to consistency within the step (a wheel whose force would be tensile lifts
+off; a lifted wheel whose tyre would push lands). The time loop is compiled
+with numba.
+
+Optional ``contact_stiffness`` ``kc`` (N/m): a penalty contact spring in series
+with each tyre (the seed's penalty contact); the series spring is
+``kt kc / (kt + kc)`` and the tyre damping is scaled by ``(kc / (kt + kc))^2``
+(the exact low-frequency limit of a dashpot in series with a stiff spring).
+
+Quasi-static reference (for the DAF): influence vectors ``g = Kb^-1 N_out^T``
+(one solve per output), then ``static(t) = - sum_w N_w(t) g P0_w``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..scenario import Scenario, road_elevation
+from ..vehicles.model import Vehicle
+from .base import SimulationOutput
+
+__all__ = ["default_output_points", "solve_coupled"]
+
+_STORE_LIMIT = 2_000_000  # bridge DOF history kept when nt * n_dof is below this
+
+
+def default_output_points(bridge: Any) -> list[tuple[float, float]]:
+    """Deck points recorded by default: ``bridge.default_output_points()`` if the bridge
+    defines it, else every ``bridge.midspans`` (beams) at y = 0, else the deck centre."""
+    fn = getattr(bridge, "default_output_points", None)
+    if callable(fn):
+        return [(float(a), float(b)) for a, b in fn()]
+    mids = getattr(bridge, "midspans", None)
+    if mids is not None:
+        return [(float(x), 0.0) for x in np.atleast_1d(mids)]
+    y = 0.0 if bridge.y_min <= 0.0 <= bridge.y_max else 0.5 * (bridge.y_min + bridge.y_max)
+    return [(0.5 * (bridge.x_start + bridge.x_end), y)]
+
+
+def _kernel():
+    """Compile (once, cached on disk) and return the numba time-stepping kernel."""
+    global _KERNEL
+    if _KERNEL is not None:
+        return _KERNEL
+    import numba as nb
+
+    @nb.njit(cache=True)
+    def band_solve(L, b, out):
+        n = b.shape[0]
+        p = L.shape[0] - 1
+        for i in range(n):
+            s = b[i]
+            k0 = i - p if i - p > 0 else 0
+            for k in range(k0, i):
+                s -= L[i - k, k] * out[k]
+            out[i] = s / L[0, i]
+        for i in range(n - 1, -1, -1):
+            s = out[i]
+            k1 = i + p if i + p < n - 1 else n - 1
+            for k in range(i + 1, k1 + 1):
+                s -= L[k - i, i] * out[k]
+            out[i] = s / L[0, i]
+
+    @nb.njit(cache=True)
+    def csr_mv(ptr, idx, val, x, out, scale, accumulate):
+        n = ptr.shape[0] - 1
+        for i in range(n):
+            s = 0.0
+            for k in range(ptr[i], ptr[i + 1]):
+                s += val[k] * x[idx[k]]
+            if accumulate:
+                out[i] += scale * s
+            else:
+                out[i] = scale * s
+
+    @nb.njit(cache=True)
+    def row_dot(ptr, idx, val, r, x):
+        s = 0.0
+        for k in range(ptr[r], ptr[r + 1]):
+            s += val[k] * x[idx[k]]
+        return s
+
+    @nb.njit(cache=True)
+    def run(L, Mp, Mi, Mv, Cp, Ci, Cv, Kp, Ki, Kv,
+            Np, Ni, Nv, Op, Oi, Ov, Qp, Qi, Qv,
+            VM, VC, VK, VKinv, W, H,
+            kt, ct, P0, is_force, road, road_rate,
+            beta, gamma, alpha, dt, max_iter,
+            u, v, a, q, qd, qdd, P, contact,
+            out_disp, out_mom, out_P, out_c, out_q, out_qdd, hist, store_hist, n_iter):
+        nsteps = road.shape[0] - 1
+        nb_ = u.shape[0]
+        nw = P.shape[0]
+        nv = q.shape[0]
+        c0 = 1.0 / (beta * dt * dt)
+        c1 = gamma / (beta * dt)
+        ap = 1.0 + alpha
+        tm = np.empty(nb_)
+        tc = np.empty(nb_)
+        rhs = np.empty(nb_)
+        uh = np.empty(nb_)
+        tmp = np.empty(nb_)
+        bu = np.empty(nb_)
+        G = np.zeros((nw, nb_))
+        ondeck = np.zeros(nw, dtype=np.bool_)
+        tmv = np.empty(nv)
+        tcv = np.empty(nv)
+        rv = np.empty(nv)
+        qh = np.empty(nv)
+        bq = np.empty(nv)
+        A = np.zeros((nw, nw))
+        sh = np.zeros(nw)
+        e = np.zeros(nw)
+        ke = np.zeros(nw)
+        Pn = P.copy()
+        # record t = 0
+        csr_mv(Op, Oi, Ov, u, out_disp[0], 1.0, False)
+        csr_mv(Qp, Qi, Qv, u, out_mom[0], 1.0, False)
+        out_P[0] = P
+        out_c[0] = contact
+        out_q[0] = q
+        out_qdd[0] = qdd
+        if store_hist:
+            hist[0] = u
+        for n in range(nsteps):
+            r0 = n * nw          # rows of N at step n
+            r1 = (n + 1) * nw    # rows of N at step n+1
+            for i in range(nb_):
+                tm[i] = c0 * u[i] + v[i] / (beta * dt) + (0.5 / beta - 1.0) * a[i]
+                tc[i] = c1 * u[i] + (gamma / beta - 1.0) * v[i] \
+                    + dt * (0.5 * gamma / beta - 1.0) * a[i]
+                bu[i] = -c1 * u[i] + (1.0 - gamma / beta) * v[i] \
+                    + dt * (1.0 - 0.5 * gamma / beta) * a[i]
+            csr_mv(Mp, Mi, Mv, tm, rhs, 1.0, False)
+            csr_mv(Cp, Ci, Cv, tc, rhs, ap, True)
+            if alpha != 0.0:
+                csr_mv(Cp, Ci, Cv, v, rhs, alpha, True)
+                csr_mv(Kp, Ki, Kv, u, rhs, alpha, True)
+                for w in range(nw):
+                    for k in range(Np[r0 + w], Np[r0 + w + 1]):
+                        rhs[Ni[k]] += alpha * Nv[k] * Pn[w]
+            # moving forces: known loads
+            for w in range(nw):
+                ondeck[w] = Np[r1 + w + 1] > Np[r1 + w]
+                if is_force[w]:
+                    for k in range(Np[r1 + w], Np[r1 + w + 1]):
+                        rhs[Ni[k]] -= ap * Nv[k] * P0[w]
+            band_solve(L, rhs, uh)
+            for w in range(nw):
+                if ondeck[w] and not is_force[w]:
+                    tmp[:] = 0.0
+                    for k in range(Np[r1 + w], Np[r1 + w + 1]):
+                        tmp[Ni[k]] = Nv[k]
+                    band_solve(L, tmp, G[w])
+            # vehicles
+            for i in range(nv):
+                tmv[i] = c0 * q[i] + qd[i] / (beta * dt) + (0.5 / beta - 1.0) * qdd[i]
+                tcv[i] = c1 * q[i] + (gamma / beta - 1.0) * qd[i] \
+                    + dt * (0.5 * gamma / beta - 1.0) * qdd[i]
+                bq[i] = -c1 * q[i] + (1.0 - gamma / beta) * qd[i] \
+                    + dt * (1.0 - 0.5 * gamma / beta) * qdd[i]
+            for i in range(nv):
+                s = 0.0
+                for j in range(nv):
+                    s += VM[i, j] * tmv[j] + ap * VC[i, j] * tcv[j] \
+                        + alpha * (VC[i, j] * qd[j] + VK[i, j] * q[j])
+                for w in range(nw):
+                    s += W[w, i] * (-ap * P0[w] - alpha * (Pn[w] - P0[w]))
+                rv[i] = s
+            for i in range(nv):
+                s = 0.0
+                for j in range(nv):
+                    s += VKinv[i, j] * rv[j]
+                qh[i] = s
+            # contact quantities
+            for w in range(nw):
+                if is_force[w]:
+                    continue
+                sw = row_dot(Np, Ni, Nv, r1 + w, uh)
+                bw = row_dot(Np, Ni, Nv, r1 + w, bu)
+                for i in range(nv):
+                    sw -= W[w, i] * qh[i]
+                    bw -= W[w, i] * bq[i]
+                sh[w] = sw
+                ke[w] = kt[w] + ct[w] * c1
+                e[w] = P0[w] + kt[w] * road[n + 1, w] + ct[w] * road_rate[n + 1, w] \
+                    + ct[w] * bw
+                for j in range(nw):
+                    if is_force[j]:
+                        A[w, j] = 0.0
+                        continue
+                    s = 0.0
+                    if ondeck[w] and ondeck[j]:
+                        s = row_dot(Np, Ni, Nv, r1 + w, G[j])
+                    for i in range(nv):
+                        s += W[w, i] * H[i, j]
+                    A[w, j] = s
+            # active set iteration
+            act = contact.copy()
+            it = 0
+            while True:
+                it += 1
+                na = 0
+                for w in range(nw):
+                    if act[w] and not is_force[w]:
+                        na += 1
+                ids = np.empty(na, dtype=np.int64)
+                m = 0
+                for w in range(nw):
+                    if act[w] and not is_force[w]:
+                        ids[m] = w
+                        m += 1
+                for w in range(nw):
+                    if not is_force[w]:
+                        P[w] = 0.0
+                if na > 0:
+                    S = np.empty((na, na))
+                    f = np.empty(na)
+                    for i1 in range(na):
+                        wi = ids[i1]
+                        for j1 in range(na):
+                            S[i1, j1] = ap * ke[wi] * A[wi, ids[j1]]
+                        S[i1, i1] += 1.0
+                        f[i1] = e[wi] + ke[wi] * sh[wi]
+                    sol = np.linalg.solve(S, f)
+                    for i1 in range(na):
+                        P[ids[i1]] = sol[i1]
+                changed = False
+                for w in range(nw):
+                    if is_force[w]:
+                        continue
+                    if act[w]:
+                        if P[w] < 0.0:
+                            act[w] = False
+                            changed = True
+                    else:
+                        s = sh[w]
+                        for j in range(nw):
+                            if act[j] and not is_force[j]:
+                                s -= ap * A[w, j] * P[j]
+                        if e[w] + ke[w] * s > 0.0:
+                            act[w] = True
+                            changed = True
+                if not changed or it >= max_iter:
+                    break
+            n_iter[n] = it
+            for w in range(nw):
+                if not is_force[w] and not act[w]:
+                    P[w] = 0.0
+                contact[w] = act[w] or is_force[w]
+            # update bridge
+            for i in range(nb_):
+                s = uh[i]
+                for w in range(nw):
+                    if ondeck[w] and not is_force[w] and P[w] != 0.0:
+                        s -= ap * G[w, i] * P[w]
+                an = c0 * (s - u[i]) - v[i] / (beta * dt) - (0.5 / beta - 1.0) * a[i]
+                v[i] = v[i] + dt * ((1.0 - gamma) * a[i] + gamma * an)
+                a[i] = an
+                u[i] = s
+            # update vehicles
+            for i in range(nv):
+                s = qh[i]
+                for w in range(nw):
+                    s += ap * H[i, w] * P[w]
+                an = c0 * (s - q[i]) - qd[i] / (beta * dt) - (0.5 / beta - 1.0) * qdd[i]
+                qd[i] = qd[i] + dt * ((1.0 - gamma) * qdd[i] + gamma * an)
+                qdd[i] = an
+                q[i] = s
+            for w in range(nw):
+                Pn[w] = P[w]
+            csr_mv(Op, Oi, Ov, u, out_disp[n + 1], 1.0, False)
+            csr_mv(Qp, Qi, Qv, u, out_mom[n + 1], 1.0, False)
+            out_P[n + 1] = P
+            out_c[n + 1] = contact
+            out_q[n + 1] = q
+            out_qdd[n + 1] = qdd
+            if store_hist:
+                hist[n + 1] = u
+
+    _KERNEL = run
+    return run
+
+
+_KERNEL = None
+
+
+def _csr(a: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    a = sp.csr_matrix(a)
+    return (a.indptr.astype(np.int64), a.indices.astype(np.int64),
+            a.data.astype(np.float64))
+
+
+def _bandwidth(a: sp.spmatrix) -> int:
+    c = sp.coo_matrix(a)
+    return int(np.max(np.abs(c.row - c.col))) if c.nnz else 0
+
+
+def _block_diag(mats: Sequence[np.ndarray], n: int) -> np.ndarray:
+    out = np.zeros((n, n))
+    i = 0
+    for m in mats:
+        k = m.shape[0]
+        out[i:i + k, i:i + k] = m
+        i += k
+    return out
+
+
+def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: float = 0.0,
+                  contact_stiffness: float | None = None, store_dofs: bool | str = "auto",
+                  max_iter: int = 50) -> SimulationOutput:
+    """Integrate the coupled system of ``scenario`` with the given (reduced) vehicles.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Bridge, passes (their vehicles are replaced by ``vehicles``), road, bumps, dt.
+    vehicles : sequence of Vehicle
+        One per pass, the models to simulate (e.g. ``p.vehicle.planar()``).
+    alpha : float
+        HHT-alpha parameter in ``[-1/3, 0]``; 0 = Newmark average acceleration.
+    contact_stiffness : float, optional
+        Penalty contact stiffness in series with each tyre, N/m (module docstring).
+    store_dofs : bool or "auto"
+        Keep every bridge DOF at every step ("auto": when ``nt * n_dof <= 2e6``).
+    max_iter : int
+        Maximum active-set iterations per step.
+
+    Returns
+    -------
+    SimulationOutput
+        Every :class:`~vbi_backends.result.Result` field, plus metadata
+        (``dt``, ``dt_max``, ``n_steps``, ``bandwidth``, ``timings``,
+        ``active_set_iterations_max``).
+    """
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    if not -1.0 / 3.0 - 1e-12 <= alpha <= 0.0:
+        raise ValueError(f"alpha (HHT) must be in [-1/3, 0]; got {alpha!r}")
+    if contact_stiffness is not None and not (contact_stiffness > 0):
+        raise ValueError(f"contact_stiffness must be > 0 (N/m) or None; got "
+                         f"{contact_stiffness!r}")
+    if store_dofs not in (True, False, "auto"):
+        raise ValueError(f"store_dofs must be True, False or 'auto'; got {store_dofs!r}")
+    passes = scenario.passes
+    if len(vehicles) != len(passes):
+        raise ValueError(f"need one vehicle per pass ({len(passes)}); got {len(vehicles)}")
+    br = scenario.bridge
+    g = scenario.gravity
+    dt, dt_max = scenario.time_step(vehicles)
+    nsteps = math.ceil(scenario.duration / dt - 1e-9)
+    t = np.arange(nsteps + 1) * dt
+
+    # ---- wheels ---------------------------------------------------------------------
+    wx, wy, r, rd, kt, ct, P0, isf, wpass = [], [], [], [], [], [], [], [], []
+    dof_names: list[str] = []
+    comfort = []
+    vblocks_m, vblocks_k, vblocks_c = [], [], []
+    nv = sum(v.n_dof for v in vehicles)
+    nw = sum(v.n_wheels for v in vehicles)
+    Wall = np.zeros((nw, nv))
+    iv = iw = 0
+    for ip, (p, veh) in enumerate(zip(passes, vehicles)):
+        xf = p.front_x(t)
+        x_w = xf[:, None] + (veh.wheel_x - np.max(veh.wheel_x))[None, :]  # (nt, k)
+        p0 = veh.static_wheel_loads(g)
+        for j in range(veh.n_wheels):
+            ys = p.lane_offset + np.asarray(veh.wheel_road_y[j])
+            zs = np.zeros(len(t))
+            ds = np.zeros(len(t))
+            for yy in ys:
+                z1, d1 = road_elevation(scenario.road, scenario.bumps, x_w[:, j],
+                                        np.full(len(t), yy), scenario.envelopment)
+                zs += z1 / len(ys)
+                ds += d1 / len(ys)
+            wx.append(x_w[:, j])
+            wy.append(p.lane_offset + veh.wheel_y[j])
+            r.append(zs)
+            rd.append(ds * p.speed)
+            P0.append(p0[j])
+            isf.append(veh.is_force)
+            wpass.append(ip)
+            if veh.is_force:
+                kt.append(0.0)
+                ct.append(0.0)
+            else:
+                k, c = float(veh.kt[j]), float(veh.ct[j])
+                if contact_stiffness is not None:
+                    kc = float(contact_stiffness)
+                    c = c * (kc / (k + kc)) ** 2
+                    k = k * kc / (k + kc)
+                kt.append(k)
+                ct.append(c)
+        Wall[iw:iw + veh.n_wheels, iv:iv + veh.n_dof] = veh.W
+        dof_names += [f"{ip}:{d}" for d in veh.dof_names]
+        comfort.append(iv + veh.comfort_dof if veh.comfort_dof is not None else -1)
+        vblocks_m.append(veh.M)
+        vblocks_k.append(veh.K)
+        vblocks_c.append(veh.C)
+        iv += veh.n_dof
+        iw += veh.n_wheels
+    wx = np.stack(wx, axis=1)
+    road = np.ascontiguousarray(np.stack(r, axis=1))
+    road_rate = np.ascontiguousarray(np.stack(rd, axis=1))
+    kt = np.array(kt)
+    ct = np.array(ct)
+    P0 = np.array(P0)
+    isf = np.array(isf, dtype=bool)
+    VM = _block_diag(vblocks_m, nv)
+    VK = _block_diag(vblocks_k, nv)
+    VC = _block_diag(vblocks_c, nv)
+
+    # ---- deck interpolation rows for every step and wheel ---------------------------
+    xb = scenario.to_bridge_x(wx)
+    on_deck = (xb >= br.x_start - 1e-12) & (xb <= br.x_end + 1e-12)
+    yb = np.broadcast_to(np.array(wy)[None, :], xb.shape)
+    N = br.deck_interpolation(xb.ravel(), yb.ravel()).tocsr()
+    N = (sp.diags(on_deck.ravel().astype(float)) @ N).tocsr()
+    N.eliminate_zeros()
+
+    pts = default_output_points(br)
+    for pnt in scenario.output_points:
+        if all(abs(pnt[0] - a) + abs(pnt[1] - b) > 1e-9 for a, b in pts):
+            pts.append(pnt)
+    ox = np.array([p_[0] for p_ in pts])
+    oy = np.array([p_[1] for p_ in pts])
+    Nout = br.deck_interpolation(ox, oy).tocsr()
+    if br.has_moments:
+        mx = np.unique(np.round(ox, 12))
+        Nmom = br.moment_interpolation(mx).tocsr()
+    else:
+        mx = np.zeros(0)
+        Nmom = sp.csr_matrix((0, br.n_dof))
+    timings["setup"] = time.perf_counter() - t0
+
+    # ---- bridge effective matrix, banded factor --------------------------------------
+    t1 = time.perf_counter()
+    beta = (1.0 - alpha) ** 2 / 4.0
+    gamma = 0.5 - alpha
+    Mb, Cb, Kb = br.M.tocsr(), br.C.tocsr(), br.K.tocsr()
+    khat = (Mb / (beta * dt**2) + (1 + alpha) * gamma / (beta * dt) * Cb
+            + (1 + alpha) * Kb).tocsr()
+    nb = br.n_dof
+    perm = np.arange(nb)
+    bw = _bandwidth(khat)
+    if bw > 8:
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        pr = reverse_cuthill_mckee(khat, symmetric_mode=True).astype(int)
+        bw_r = _bandwidth(khat[pr][:, pr])
+        if bw_r < bw:
+            perm, bw = pr, bw_r
+    inv = np.empty(nb, dtype=int)
+    inv[perm] = np.arange(nb)
+
+    def pm(a):
+        return a[perm][:, perm].tocsr()
+
+    def pc(a):  # permute columns of row operators
+        a = a.tocoo()
+        return sp.csr_matrix((a.data, (a.row, inv[a.col])), shape=a.shape)
+
+    kp = pm(khat).tocoo()
+    low = kp.row >= kp.col
+    ab = np.zeros((bw + 1, nb))
+    ab[kp.row[low] - kp.col[low], kp.col[low]] = kp.data[low]
+    try:
+        L = sla.cholesky_banded(ab, lower=True)
+    except np.linalg.LinAlgError:
+        raise ValueError("the bridge effective matrix is not positive definite: check that "
+                         "M is positive definite and K, C are positive semi-definite") from None
+    timings["factorise"] = time.perf_counter() - t1
+
+    # ---- vehicle effective matrices --------------------------------------------------
+    if nv:
+        vkhat = VM / (beta * dt**2) + (1 + alpha) * gamma / (beta * dt) * VC + (1 + alpha) * VK
+        VKinv = np.linalg.inv(vkhat)
+        H = VKinv @ Wall.T
+    else:
+        VKinv = np.zeros((0, 0))
+        H = np.zeros((0, nw))
+
+    # ---- initial state: static equilibrium on the road at t = 0 ----------------------
+    u = np.zeros(nb)
+    v = np.zeros(nb)
+    q = np.zeros(nv)
+    qd = np.zeros(nv)
+    ktw = np.where(isf, 0.0, kt)
+    if nv:
+        ks = VK + Wall.T @ (ktw[:, None] * Wall)
+        q = np.linalg.solve(ks, Wall.T @ (ktw * road[0]))
+    P = np.where(isf, P0, np.maximum(0.0, P0 + ktw * (road[0] - Wall @ q) + ct * road_rate[0]))
+    contact = isf | (P > 0)
+    qdd = np.linalg.solve(VM, Wall.T @ (P - P0) - VK @ q) if nv else np.zeros(0)
+    f0 = -(N[:nw].T @ P)
+    a = spla.splu(Mb.tocsc()).solve(np.asarray(f0, dtype=float)) if np.any(f0) else np.zeros(nb)
+
+    # ---- run ---------------------------------------------------------------------------
+    nt = nsteps + 1
+    store = (store_dofs is True) or (store_dofs == "auto" and nt * nb <= _STORE_LIMIT)
+    out_disp = np.zeros((nt, len(ox)))
+    out_mom = np.zeros((nt, len(mx)))
+    out_P = np.zeros((nt, nw))
+    out_c = np.zeros((nt, nw), dtype=bool)
+    out_q = np.zeros((nt, nv))
+    out_qdd = np.zeros((nt, nv))
+    hist = np.zeros((nt if store else 1, nb))
+    n_iter = np.zeros(max(nsteps, 1), dtype=np.int64)
+    run = _kernel()
+    Np_, Ni_, Nv_ = _csr(pc(N))
+    t2 = time.perf_counter()
+    run(L, *_csr(pm(Mb)), *_csr(pm(Cb)), *_csr(pm(Kb)), Np_, Ni_, Nv_,
+        *_csr(pc(Nout)), *_csr(pc(Nmom)),
+        VM, VC, VK, VKinv, np.ascontiguousarray(Wall), np.ascontiguousarray(H),
+        kt, ct, P0, isf, road, road_rate,
+        beta, gamma, float(alpha), float(dt), int(max_iter),
+        u[perm].copy(), v[perm].copy(), a[perm].copy(), q, qd, qdd, P.copy(), contact.copy(),
+        out_disp, out_mom, out_P, out_c, out_q, out_qdd, hist, store, n_iter)
+    timings["time_loop"] = time.perf_counter() - t2
+    if int(n_iter.max(initial=0)) >= max_iter:
+        raise RuntimeError(f"the contact active set did not converge in {max_iter} "
+                           "iterations within a step; reduce dt")
+
+    # ---- quasi-static reference (influence lines) -------------------------------------
+    t3 = time.perf_counter()
+    lu = spla.splu(Kb.tocsc())
+    gout = lu.solve(np.asarray(Nout.T.toarray(), dtype=float))
+    infl = np.asarray(N @ gout).reshape(nt, nw, -1)
+    static_disp = -np.einsum("twk,w->tk", infl, P0)
+    if len(mx):
+        gm = lu.solve(np.asarray(Nmom.T.toarray(), dtype=float))
+        static_mom = -np.einsum("twk,w->tk", np.asarray(N @ gm).reshape(nt, nw, -1), P0)
+    else:
+        static_mom = np.zeros((nt, 0))
+    timings["quasi_static"] = time.perf_counter() - t3
+
+    dof_hist = None
+    if store:
+        dof_hist = hist[:, inv]
+    return SimulationOutput(
+        t=t, wheel_x=wx, wheel_y=np.array(wy), on_deck=on_deck, contact_force=out_P,
+        in_contact=out_c, static_wheel_load=P0, wheel_pass=np.array(wpass),
+        vehicle_dofs=tuple(dof_names), vehicle_displacement=out_q,
+        vehicle_acceleration=out_qdd, comfort_dofs=np.array(comfort, dtype=int),
+        output_x=ox, output_y=oy, displacement=out_disp, static_displacement=static_disp,
+        moment_x=mx, moment=out_mom if len(mx) else None,
+        static_moment=static_mom if len(mx) else None, dof_history=dof_hist,
+        metadata={"dt": dt, "dt_max": dt_max, "n_steps": nsteps, "bandwidth": bw,
+                  "n_bridge_dofs": nb, "alpha": alpha,
+                  "contact_stiffness": contact_stiffness,
+                  "active_set_iterations_max": int(n_iter.max(initial=0)),
+                  "timings": timings},
+    )

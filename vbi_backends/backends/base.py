@@ -1,0 +1,132 @@
+"""The :class:`Backend` base class: the contract every interaction backend follows.
+
+A backend turns a :class:`~vbi_backends.scenario.Scenario` into a
+:class:`~vbi_backends.result.Result`. Write one by subclassing :class:`Backend`,
+setting the class attributes and implementing :meth:`Backend._simulate`; the
+base class does the bookkeeping (validation, options, timing, the Result).
+"""
+
+from __future__ import annotations
+
+import abc
+import time
+import warnings
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..result import Result
+from ..scenario import Scenario
+
+__all__ = ["Backend", "SimulationOutput", "UnknownOptionWarning"]
+
+
+class UnknownOptionWarning(UserWarning):
+    """An option passed to a backend that the backend does not use (it is ignored)."""
+
+
+class SimulationOutput(dict):
+    """What :meth:`Backend._simulate` returns: a dict of the :class:`Result` fields
+    (every field except ``metadata``; extra metadata under the key ``"metadata"``)."""
+
+
+class Backend(abc.ABC):
+    """Base class of the interaction backends.
+
+    Contract
+    --------
+    1. Class attributes: ``name`` (registry name, str), ``description`` (one
+       line), ``bridge_dimensions`` (tuple of the ``Bridge.dimension`` values it
+       accepts: 1 = beam, 2 = deck with width), ``options`` (dict of the option
+       names it accepts and their defaults).
+    2. ``Backend(**options)``: unknown option names raise an
+       :class:`UnknownOptionWarning` (and are ignored); known ones override
+       the defaults and are available as ``self.options``.
+    3. :meth:`run` (public, do not override) checks that the scenario is a
+       :class:`Scenario` and that its bridge dimension is supported (a 2D deck
+       on a 1D backend is replaced by ``bridge.equivalent_beam()`` when the deck
+       provides one, otherwise ``ValueError``), calls :meth:`_simulate`, times it
+       and builds the :class:`Result` with ``metadata`` = ``backend``,
+       ``options``, ``timings`` (s) plus what ``_simulate`` adds.
+    4. :meth:`_simulate(scenario)` (subclasses) does the physics and returns a
+       :class:`SimulationOutput` with every :class:`Result` field (shapes and
+       signs in :mod:`vbi_backends.result`): it must start the vehicles in
+       static equilibrium, enforce unilateral contact (force >= 0), and provide
+       the quasi-static reference used by :meth:`Result.daf`.
+    5. Bad input raises ``ValueError`` naming the parameter (before any long
+       computation); the same Scenario must run on every backend that accepts
+       its bridge dimension, reducing the vehicles by their documented rules.
+    """
+
+    name: ClassVar[str] = "base"
+    description: ClassVar[str] = ""
+    bridge_dimensions: ClassVar[tuple[int, ...]] = (1, 2)
+    options: dict[str, Any]
+    default_options: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, **options: Any) -> None:
+        known = dict(type(self).default_options)
+        unknown = sorted(set(options) - set(known))
+        if unknown:
+            warnings.warn(
+                f"backend {self.name!r} ignores unknown option(s) {unknown}; it accepts "
+                f"{sorted(known) or 'no options'}", UnknownOptionWarning, stacklevel=3)
+        for k, v in options.items():
+            if k in known:
+                known[k] = v
+        self.options = known
+        self._check_options()
+
+    def _check_options(self) -> None:  # noqa: B027 (optional hook, not abstract)
+        """Validate ``self.options`` (subclasses; raise ValueError naming the option)."""
+
+    def prepare(self, scenario: Scenario) -> Scenario:
+        """Check the scenario fits this backend; may return a modified copy."""
+        if not isinstance(scenario, Scenario):
+            raise ValueError(f"scenario must be a vbi_backends.Scenario; got "
+                             f"{type(scenario).__name__}")
+        dim = scenario.bridge.dimension
+        if dim not in self.bridge_dimensions:
+            eq = getattr(scenario.bridge, "equivalent_beam", None)
+            if dim == 2 and 1 in self.bridge_dimensions and callable(eq):
+                import dataclasses
+
+                sc = dataclasses.replace(scenario, bridge=eq(), vehicle=None, speed=None,
+                                         passes=scenario.passes, _cache={})
+                return sc
+            raise ValueError(f"backend {self.name!r} accepts bridges of dimension "
+                             f"{self.bridge_dimensions}; {scenario.bridge.name!r} has "
+                             f"dimension {dim} and no equivalent_beam()")
+        return scenario
+
+    def run(self, scenario: Scenario) -> Result:
+        """Simulate ``scenario`` and return its :class:`Result` (see the contract)."""
+        t0 = time.perf_counter()
+        sc = self.prepare(scenario)
+        out = self._simulate(sc)
+        t1 = time.perf_counter()
+        out = dict(out)
+        meta = dict(out.pop("metadata", {}))
+        timings = dict(meta.pop("timings", {}))
+        timings["total"] = t1 - t0
+        meta.update(backend=self.name, options=_plain(self.options), timings=timings,
+                    scenario=sc.name, bridge=sc.bridge.name,
+                    vehicles=[p.vehicle.name for p in sc.passes])
+        out.setdefault("_bridge", sc.bridge)
+        return Result(metadata=meta, **out)
+
+    @abc.abstractmethod
+    def _simulate(self, scenario: Scenario) -> SimulationOutput:
+        """The physics (subclasses): see contract item 4."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(f'{k}={v!r}' for k, v in self.options.items())})"
+
+
+def _plain(d: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, (np.floating, np.integer)):
+            v = v.item()
+        out[k] = v if isinstance(v, (int, float, str, bool, type(None), list, tuple)) else str(v)
+    return out

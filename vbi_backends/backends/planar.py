@@ -1,0 +1,64 @@
+"""The ``planar`` backend: pitch-plane vehicles fully coupled with a beam.
+
+Every vehicle is reduced with :meth:`Vehicle.planar` (roll removed, left and
+right lumped; each lumped wheel reads the average of the road under the wheels
+it replaces); the bridge is a beam (``dimension == 1``) or a deck's
+``equivalent_beam()``. Integration, contact and the quasi-static reference:
+:mod:`vbi_backends.backends._solver`.
+
+Options
+-------
+alpha : float, default 0.0
+    HHT-alpha in ``[-1/3, 0]`` (0 = Newmark average acceleration).
+contact_stiffness : float or None, default None
+    Penalty contact spring in series with each tyre, N/m.
+store_dofs : bool or "auto", default "auto"
+    Keep the full bridge DOF history (any deck point can then be queried).
+max_iter : int, default 50
+    Active-set iterations per step.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from ..scenario import Scenario
+from ..vehicles.model import Vehicle
+from ._solver import solve_coupled
+from .base import Backend, SimulationOutput
+
+__all__ = ["PlanarBackend"]
+
+
+class PlanarBackend(Backend):
+    """Pitch-plane vehicle(s) on a beam, fully coupled, unilateral tyre contact."""
+
+    name: ClassVar[str] = "planar"
+    description: ClassVar[str] = "2D pitch-plane vehicles fully coupled with a beam (Newmark)"
+    bridge_dimensions: ClassVar[tuple[int, ...]] = (1,)
+    default_options: ClassVar[dict[str, Any]] = {
+        "alpha": 0.0, "contact_stiffness": None, "store_dofs": "auto", "max_iter": 50}
+
+    def reduce(self, vehicle: Vehicle) -> Vehicle:
+        """The vehicle model this backend simulates."""
+        return vehicle.planar()
+
+    def _check_options(self) -> None:
+        a = self.options["alpha"]
+        if not isinstance(a, (int, float)) or not -1 / 3 - 1e-12 <= a <= 0:
+            raise ValueError(f"option alpha must be a number in [-1/3, 0]; got {a!r}")
+        kc = self.options["contact_stiffness"]
+        if kc is not None and not (isinstance(kc, (int, float)) and kc > 0):
+            raise ValueError(f"option contact_stiffness must be > 0 (N/m) or None; got {kc!r}")
+        mi = self.options["max_iter"]
+        if not isinstance(mi, int) or mi < 1:
+            raise ValueError(f"option max_iter must be an integer >= 1; got {mi!r}")
+
+    def _simulate(self, scenario: Scenario) -> SimulationOutput:
+        vehicles = [self.reduce(p.vehicle) for p in scenario.passes]
+        o = self.options
+        out = solve_coupled(scenario, vehicles, alpha=float(o["alpha"]),
+                            contact_stiffness=o["contact_stiffness"],
+                            store_dofs=o["store_dofs"], max_iter=o["max_iter"])
+        out["metadata"]["reduced_vehicles"] = [v.name for v in vehicles]
+        return out

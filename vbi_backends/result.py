@@ -1,0 +1,409 @@
+"""The outcome of a simulation: one :class:`Result` type for every backend.
+
+Shapes: ``nt`` time points (including ``t = 0``), ``n_wheels`` wheels of all
+passes (pass after pass, each in its vehicle's wheel order), ``n_vdof``
+vehicle DOFs of all passes, ``n_out`` recorded deck points, ``n_mom`` recorded
+moment sections. Units SI; displacements positive UP (a loaded span deflects
+negative), moments sagging positive, contact forces compressive positive.
+Vehicle DOFs are measured from the vehicle's static equilibrium on a flat
+rigid road.
+
+Metrics
+-------
+* :meth:`Result.daf`: dynamic amplification ``max |dynamic| / max |quasi-static|``
+  of a deflection or moment history; the quasi-static reference is the response
+  of the bridge to the STATIC wheel loads moving at the same speed, computed by
+  the backend with influence lines (no inertia, no road).
+* :meth:`Result.dlc`: dynamic load coefficient ``std / mean`` of each wheel's
+  contact force while that wheel is on the deck.
+* :meth:`Result.body_acceleration_rms`: RMS of the body bounce acceleration
+  (m/s^2), raw or ISO 2631-1 ``Wk``-weighted (:func:`wk_filter`).
+* :meth:`Result.liftoff`: number of lift-off events and total airborne time per
+  wheel.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Liftoff", "Result", "wk_filter", "wk_gain"]
+
+
+# ---- ISO 2631-1 frequency weighting Wk ------------------------------------------------
+_WK = {"f1": 0.4, "f2": 100.0, "Q1": 1 / math.sqrt(2), "f3": 12.5, "f4": 12.5, "Q4": 0.63,
+       "f5": 2.37, "Q5": 0.91, "f6": 3.35, "Q6": 0.91}
+
+
+def _wk_analog(lowpass: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator (descending powers of s) of ISO 2631-1 Annex A ``Wk``:
+    band limiting (high pass f1, low pass f2, Q1) x acceleration-velocity transition
+    (f3, f4, Q4) x upward step (f5, Q5, f6, Q6)."""
+    p = _WK
+    w1, w2, w3, w4, w5, w6 = (2 * math.pi * p[k] for k in ("f1", "f2", "f3", "f4", "f5", "f6"))
+    q1, q4, q5, q6 = p["Q1"], p["Q4"], p["Q5"], p["Q6"]
+    parts = [
+        # high pass: s^2 / (s^2 + s w1/Q1 + w1^2)
+        (np.array([1.0, 0.0, 0.0]), np.array([1.0, w1 / q1, w1**2])),
+        # transition: (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)
+        (np.array([1.0 / w3, 1.0]), np.array([1.0 / w4**2, 1.0 / (q4 * w4), 1.0])),
+        # upward step: (s^2 + s w5/Q5 + w5^2) / (s^2 + s w6/Q6 + w6^2)
+        # (gain (f5/f6)^2 = 0.5 below f5 rising to 1 above f6)
+        (np.array([1.0, w5 / q5, w5**2]), np.array([1.0, w6 / q6, w6**2])),
+    ]
+    if lowpass:
+        # low pass: w2^2 / (s^2 + s w2/Q1 + w2^2)
+        parts.append((np.array([w2**2]), np.array([1.0, w2 / q1, w2**2])))
+    num, den = np.array([1.0]), np.array([1.0])
+    for b, a in parts:
+        num = np.polymul(num, b)
+        den = np.polymul(den, a)
+    return num, den
+
+
+def wk_gain(f: np.ndarray) -> np.ndarray:
+    """|Wk| of ISO 2631-1 (analog, Annex A) at frequencies ``f`` (Hz)."""
+    num, den = _wk_analog()
+    s = 2j * math.pi * np.asarray(f, dtype=float)
+    return np.abs(np.polyval(num, s) / np.polyval(den, s))
+
+
+def wk_filter(a: np.ndarray, dt: float) -> np.ndarray:
+    """Apply the ISO 2631-1 ``Wk`` weighting to an acceleration history.
+
+    The analog filter (:func:`wk_gain`) is discretised with the bilinear transform
+    (:func:`scipy.signal.bilinear`) and applied causally from rest. When the
+    sampling rate ``1/dt`` is below 400 Hz the 100 Hz band-limiting low pass is
+    left out (it would sit near or above Nyquist; its effect below 40 Hz is < 1 %).
+
+    Parameters
+    ----------
+    a : ndarray, shape (nt,)
+        Acceleration, m/s^2, sampled every ``dt`` s.
+    dt : float
+        Sampling interval, s.
+    """
+    import scipy.signal as sig
+
+    fs = 1.0 / dt
+    num, den = _wk_analog(lowpass=fs >= 4 * _WK["f2"])
+    bz, az = sig.bilinear(num, den, fs)
+    return sig.lfilter(bz, az, np.asarray(a, dtype=float))
+
+
+@dataclass(frozen=True)
+class Liftoff:
+    """Wheel lift-off summary.
+
+    Attributes
+    ----------
+    count : ndarray of int, shape (n_wheels,)
+        Number of separate lift-off events per wheel.
+    duration : ndarray, shape (n_wheels,)
+        Total time out of contact per wheel, s.
+    intervals : tuple of list of (float, float)
+        Per wheel, the ``(t_off, t_land)`` intervals, s (first / last sampled
+        time out of contact).
+    """
+
+    count: np.ndarray
+    duration: np.ndarray
+    intervals: tuple
+
+    @property
+    def total(self) -> int:
+        """Total number of lift-off events over all wheels."""
+        return int(np.sum(self.count))
+
+
+_ARRAYS = ("t", "wheel_x", "wheel_y", "on_deck", "contact_force", "in_contact",
+           "static_wheel_load", "wheel_pass", "vehicle_displacement", "vehicle_acceleration",
+           "output_x", "output_y", "displacement", "static_displacement", "moment_x",
+           "moment", "static_moment", "comfort_dofs", "dof_history")
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """Time histories of one run (see the module docstring for shapes and signs).
+
+    Attributes
+    ----------
+    t : ndarray, shape (nt,)
+        Time, s.
+    wheel_x : ndarray, shape (nt, n_wheels)
+        Road coordinate of each wheel, m.
+    wheel_y : ndarray, shape (n_wheels,)
+        Lateral position of each wheel, m.
+    on_deck : ndarray of bool, shape (nt, n_wheels)
+    contact_force : ndarray, shape (nt, n_wheels)
+        Tyre contact force, N, >= 0.
+    in_contact : ndarray of bool, shape (nt, n_wheels)
+    static_wheel_load : ndarray, shape (n_wheels,)
+        N.
+    wheel_pass : ndarray of int, shape (n_wheels,)
+        Index of the vehicle pass each wheel belongs to.
+    vehicle_dofs : tuple of str, length n_vdof
+        ``"<pass>:<dof>"`` names (e.g. ``"0:body.bounce"``).
+    vehicle_displacement, vehicle_acceleration : ndarray, shape (nt, n_vdof)
+        m or rad, m/s^2 or rad/s^2.
+    comfort_dofs : ndarray of int, shape (n_passes,)
+        Index (into ``vehicle_dofs``) of each vehicle's body bounce; -1 for forces.
+    output_x, output_y : ndarray, shape (n_out,)
+        Recorded deck points (bridge coordinates), m; the first ones are the midspans.
+    displacement, static_displacement : ndarray, shape (nt, n_out)
+        Dynamic and quasi-static deck displacement, m.
+    moment_x : ndarray, shape (n_mom,)
+    moment, static_moment : ndarray, shape (nt, n_mom)
+        Bending moment, N m (empty when the bridge has none).
+    dof_history : ndarray, shape (nt, n_dof), or None
+        Every bridge DOF (kept only for small models).
+    metadata : dict
+        ``backend``, ``options``, ``timings`` (s), ``dt``, ``n_steps``, ...
+    """
+
+    t: np.ndarray
+    wheel_x: np.ndarray
+    wheel_y: np.ndarray
+    on_deck: np.ndarray
+    contact_force: np.ndarray
+    in_contact: np.ndarray
+    static_wheel_load: np.ndarray
+    wheel_pass: np.ndarray
+    vehicle_dofs: tuple[str, ...]
+    vehicle_displacement: np.ndarray
+    vehicle_acceleration: np.ndarray
+    comfort_dofs: np.ndarray
+    output_x: np.ndarray
+    output_y: np.ndarray
+    displacement: np.ndarray
+    static_displacement: np.ndarray
+    moment_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    moment: np.ndarray | None = None
+    static_moment: np.ndarray | None = None
+    dof_history: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+    _bridge: Any = field(default=None, repr=False)
+
+    # ---- access -------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+        return float(self.t[1] - self.t[0])
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels of all passes."""
+        return self.contact_force.shape[1]
+
+    def _point_index(self, xs: np.ndarray, x: float, y: float | None, what: str) -> int:
+        ys = self.output_y if what == "displacement" else np.zeros_like(xs)
+        d = np.abs(xs - x) + (np.abs(ys - y) if y is not None else 0.0)
+        if len(d) and d.min() < 1e-6:
+            return int(np.argmin(d))
+        return -1
+
+    def bridge_displacement(self, x: float, y: float = 0.0, static: bool = False
+                            ) -> np.ndarray:
+        """Deck displacement history at ``(x, y)`` (bridge coordinates, m), shape (nt,), m.
+
+        A recorded point is returned directly; other points need the full DOF
+        history (small models) and the bridge (not kept by :meth:`from_npz`).
+        ``static=True`` gives the quasi-static reference (recorded points only).
+        """
+        i = self._point_index(self.output_x, float(x), float(y), "displacement")
+        if i >= 0:
+            return (self.static_displacement if static else self.displacement)[:, i]
+        if not static and self.dof_history is not None and self._bridge is not None:
+            row = self._bridge.deck_interpolation(np.array([float(x)]), np.array([float(y)]))
+            return np.asarray(row @ self.dof_history.T).ravel()
+        pts = ", ".join(f"({a:g}, {b:g})" for a, b in zip(self.output_x, self.output_y))
+        raise ValueError(f"deck point (x={x:g}, y={y:g}) m was not recorded; recorded points: "
+                         f"{pts} (add it to Scenario.output_points)")
+
+    def bending_moment(self, x: float, static: bool = False) -> np.ndarray:
+        """Bending moment history at section ``x`` (m), shape (nt,), N m (sagging +)."""
+        if self.moment is None or len(self.moment_x) == 0:
+            raise ValueError("this run has no bending moments (bridge without "
+                             "moment_interpolation)")
+        i = self._point_index(self.moment_x, float(x), None, "moment")
+        if i < 0:
+            raise ValueError(f"moment at x={x:g} m was not recorded; recorded sections: "
+                             f"{[float(v) for v in self.moment_x]}")
+        return (self.static_moment if static else self.moment)[:, i]
+
+    # ---- metrics -------------------------------------------------------------------
+    def daf(self, quantity: str = "deflection", point: float | Sequence[float] | None = None
+            ) -> float:
+        """Dynamic amplification factor ``max |dynamic| / max |quasi-static|``.
+
+        Parameters
+        ----------
+        quantity : {"deflection", "moment"}
+        point : float or (x, y), optional
+            Deck point / section (bridge coordinates, m); default the first
+            recorded point (the midspan of the first span).
+        """
+        if quantity not in ("deflection", "moment"):
+            raise ValueError(f"quantity must be 'deflection' or 'moment'; got {quantity!r}")
+        if point is None:
+            x, y = (float(self.output_x[0]), float(self.output_y[0]))
+        else:
+            xy = np.atleast_1d(np.asarray(point, dtype=float))
+            x, y = float(xy[0]), float(xy[1]) if xy.size > 1 else 0.0
+        if quantity == "deflection":
+            dyn = self.bridge_displacement(x, y)
+            sta = self.bridge_displacement(x, y, static=True)
+        else:
+            dyn = self.bending_moment(x)
+            sta = self.bending_moment(x, static=True)
+        ref = np.max(np.abs(sta))
+        if ref == 0:
+            raise ValueError(f"the quasi-static {quantity} at x={x:g} m is zero (a support?)")
+        return float(np.max(np.abs(dyn)) / ref)
+
+    def dlc(self) -> np.ndarray:
+        """Dynamic load coefficient per wheel, ``std / mean`` of the contact force while
+        the wheel is on the deck, shape (n_wheels,) (NaN for a wheel never on it)."""
+        out = np.full(self.n_wheels, np.nan)
+        for w in range(self.n_wheels):
+            f = self.contact_force[self.on_deck[:, w], w]
+            if f.size > 1:
+                out[w] = np.std(f) / np.mean(f)
+        return out
+
+    def body_acceleration_rms(self, weighted: bool = False, vehicle: int = 0,
+                              window: str = "deck") -> float:
+        """RMS of a vehicle's body bounce acceleration, m/s^2.
+
+        Parameters
+        ----------
+        weighted : bool
+            Apply the ISO 2631-1 ``Wk`` weighting (filtered over the whole record,
+            from rest) before the RMS.
+        vehicle : int
+            Pass index.
+        window : {"deck", "all"}
+            Average while any wheel of that vehicle is on the deck, or over the run.
+        """
+        if not 0 <= vehicle < len(self.comfort_dofs):
+            raise ValueError(f"vehicle must be a pass index in [0, {len(self.comfort_dofs)}); "
+                             f"got {vehicle}")
+        j = int(self.comfort_dofs[vehicle])
+        if j < 0:
+            raise ValueError(f"vehicle {vehicle} is a moving force (no body acceleration)")
+        if window not in ("deck", "all"):
+            raise ValueError(f"window must be 'deck' or 'all'; got {window!r}")
+        a = self.vehicle_acceleration[:, j]
+        if weighted:
+            a = wk_filter(a, self.dt)
+        if window == "deck":
+            sel = np.any(self.on_deck[:, self.wheel_pass == vehicle], axis=1)
+            a = a[sel]
+        return float(np.sqrt(np.mean(a**2))) if a.size else math.nan
+
+    def liftoff(self) -> Liftoff:
+        """Lift-off events (count, total duration and intervals) per wheel."""
+        counts = np.zeros(self.n_wheels, dtype=int)
+        dur = np.zeros(self.n_wheels)
+        intervals = []
+        dt = self.dt
+        for w in range(self.n_wheels):
+            off = ~self.in_contact[:, w]
+            edges = np.diff(np.concatenate([[0], off.astype(int), [0]]))
+            starts = np.flatnonzero(edges == 1)
+            ends = np.flatnonzero(edges == -1)
+            counts[w] = len(starts)
+            dur[w] = off.sum() * dt
+            intervals.append([(float(self.t[s]), float(self.t[e - 1]))
+                              for s, e in zip(starts, ends)])
+        return Liftoff(counts, dur, tuple(intervals))
+
+    # ---- I/O -----------------------------------------------------------------------
+    def to_npz(self, path: str | Path) -> None:
+        """Save every array and the metadata (as JSON) to a ``.npz`` file."""
+        data = {}
+        for name in _ARRAYS:
+            v = getattr(self, name)
+            if v is not None:
+                data[name] = np.asarray(v)
+        data["vehicle_dofs"] = np.array(self.vehicle_dofs, dtype=str)
+        data["metadata"] = np.array(json.dumps(self.metadata, default=_jsonable))
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, **data)
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> Result:
+        """Load a result written by :meth:`to_npz`."""
+        with np.load(path, allow_pickle=False) as z:
+            kw = {name: z[name] for name in _ARRAYS if name in z.files}
+            kw["vehicle_dofs"] = tuple(str(s) for s in z["vehicle_dofs"])
+            kw["metadata"] = json.loads(str(z["metadata"]))
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in kw.items() if k in names})
+
+    def summary(self) -> dict[str, Any]:
+        """A few scalar metrics (JSON-friendly)."""
+        out: dict[str, Any] = {"backend": self.metadata.get("backend"),
+                               "daf": self.daf(), "n_steps": len(self.t) - 1,
+                               "dt": self.dt,
+                               "max_deflection": float(np.max(-self.displacement[:, 0])),
+                               "dlc": [float(v) for v in self.dlc()],
+                               "liftoffs": self.liftoff().total}
+        if self.moment is not None and len(self.moment_x):
+            out["daf_moment"] = self.daf("moment", float(self.moment_x[0]))
+        if len(self.comfort_dofs) and self.comfort_dofs[0] >= 0:
+            out["body_acc_rms"] = self.body_acceleration_rms()
+            out["body_acc_rms_wk"] = self.body_acceleration_rms(weighted=True)
+        return out
+
+    def plot(self, path: str | Path | None = None, fig: Any = None) -> Any:
+        """Figure: midspan displacement (dynamic and quasi-static), contact forces, body
+        acceleration. Saved to ``path`` when given; returns the matplotlib Figure."""
+        import matplotlib
+
+        if path is not None and fig is None:
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        if fig is None:
+            fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+        else:
+            axes = fig.subplots(3, 1, sharex=True)
+        ax = axes[0]
+        ax.plot(self.t, self.displacement[:, 0] * 1e3, label="dynamic")
+        ax.plot(self.t, self.static_displacement[:, 0] * 1e3, "--", label="quasi-static")
+        ax.set_ylabel(f"w(x={self.output_x[0]:g} m) [mm]")
+        ax.legend()
+        ax.set_title(f"{self.metadata.get('backend', '')}: DAF = {self.daf():.3f}")
+        ax = axes[1]
+        for w in range(self.n_wheels):
+            ax.plot(self.t, self.contact_force[:, w] / 1e3, label=f"wheel {w}")
+        ax.set_ylabel("contact force [kN]")
+        ax.legend(fontsize="small", ncol=4)
+        ax = axes[2]
+        for j in self.comfort_dofs:
+            if j >= 0:
+                ax.plot(self.t, self.vehicle_acceleration[:, j], label=self.vehicle_dofs[j])
+        ax.set_ylabel("body acc. [m/s²]")
+        ax.set_xlabel("t [s]")
+        if len(self.comfort_dofs) and np.any(self.comfort_dofs >= 0):
+            ax.legend(fontsize="small")
+        fig.tight_layout()
+        if path is not None:
+            fig.savefig(path)
+            plt.close(fig)
+        return fig
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return str(o)

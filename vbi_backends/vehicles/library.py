@@ -1,0 +1,258 @@
+"""Standard vehicles, stored as TOML data in ``vbi_backends/vehicles/data``.
+
+TOML vehicle format (one file per vehicle)::
+
+    name = "H20-44"
+    description = "..."
+    [[body]]            # rigid body: name, mass (kg), x (m, CoM, from the front axle,
+    name = "body"       # positive forward), optional pitch_inertia / roll_inertia (kg m^2)
+    mass = 17000.0
+    x = -3.486
+    pitch_inertia = 9.0e4
+    [[spring]]          # suspension: body a (above) to body b (below) at (x, y),
+    a = "body"          # k (N/m), c (N s/m); y may be a list (one spring per entry)
+    b = "front_axle"
+    x = 0.0
+    y = [0.915, -0.915]
+    k = 1.16e5
+    c = 2.5e4
+    [[wheel]]           # tyre under body at (x, y): kt (N/m), ct (N s/m); y may be a list
+    body = "front_axle"
+    x = 0.0
+    y = [0.915, -0.915]
+    kt = 7.85e5
+    ct = 100.0
+
+A key error names the file and the key (``ValueError``).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from roadsurf._validation import check_positive
+
+from .model import BodySpec, SpringSpec, Vehicle, VehicleSpec, WheelSpec, build
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "available",
+    "from_dict",
+    "h20_44",
+    "half_car",
+    "load",
+    "moving_force",
+    "quarter_car",
+    "sprung_mass",
+]
+
+
+def available() -> list[str]:
+    """Names of the vehicles shipped as data (usable with :func:`load`)."""
+    files = resources.files("vbi_backends.vehicles").joinpath("data")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def _get(d: Mapping[str, Any], key: str, where: str, default: Any = ...) -> Any:
+    if key in d:
+        return d[key]
+    if default is ...:
+        raise ValueError(f"{where}: missing key {key!r}")
+    return default
+
+
+def _num(d: Mapping[str, Any], key: str, where: str, default: Any = ...) -> Any:
+    v = _get(d, key, where, default)
+    if v is None:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{where}: key {key!r} must be a number, got {v!r}")
+    return float(v)
+
+
+def _ys(d: Mapping[str, Any], where: str) -> list[float]:
+    y = _get(d, "y", where, 0.0)
+    ys = y if isinstance(y, list) else [y]
+    for v in ys:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"{where}: key 'y' must be a number or a list of numbers, "
+                             f"got {y!r}")
+    return [float(v) for v in ys]
+
+
+def from_dict(data: Mapping[str, Any], source: str = "vehicle") -> Vehicle:
+    """Build a vehicle from a dict in the TOML format of the module docstring.
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed TOML (keys ``name``, ``body``, ``spring``, ``wheel``).
+    source : str
+        Used in error messages (file name).
+    """
+    known = {"name", "description", "body", "spring", "wheel"}
+    extra = set(data) - known
+    if extra:
+        raise ValueError(f"{source}: unknown key(s) {sorted(extra)}; allowed {sorted(known)}")
+    bodies = []
+    for i, b in enumerate(_get(data, "body", source)):
+        where = f"{source}: body[{i}]"
+        unknown = set(b) - {"name", "mass", "x", "pitch_inertia", "roll_inertia"}
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}")
+        bodies.append(BodySpec(str(_get(b, "name", where)), _num(b, "mass", where),
+                               _num(b, "x", where, 0.0), _num(b, "pitch_inertia", where, None),
+                               _num(b, "roll_inertia", where, None)))
+    springs = []
+    for i, s in enumerate(data.get("spring", [])):
+        where = f"{source}: spring[{i}]"
+        unknown = set(s) - {"a", "b", "x", "y", "k", "c"}
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}")
+        for y in _ys(s, where):
+            springs.append(SpringSpec(str(_get(s, "a", where)), str(_get(s, "b", where)),
+                                      _num(s, "x", where, 0.0), y, _num(s, "k", where),
+                                      _num(s, "c", where, 0.0)))
+    wheels = []
+    for i, w in enumerate(_get(data, "wheel", source)):
+        where = f"{source}: wheel[{i}]"
+        unknown = set(w) - {"body", "x", "y", "kt", "ct"}
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}")
+        for y in _ys(w, where):
+            wheels.append(WheelSpec(str(_get(w, "body", where)), _num(w, "x", where, 0.0), y,
+                                    _num(w, "kt", where), _num(w, "ct", where, 0.0)))
+    spec = VehicleSpec(name=str(data.get("name", source)), bodies=tuple(bodies),
+                       springs=tuple(springs), wheels=tuple(wheels),
+                       description=str(data.get("description", "")))
+    return build(spec)
+
+
+def load(name_or_path: str | Path) -> Vehicle:
+    """Load a vehicle: a name from :func:`available` or a path to a TOML file."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" and p.exists():
+        with open(p, "rb") as fh:
+            try:
+                data = tomllib.load(fh)
+            except tomllib.TOMLDecodeError as e:
+                raise ValueError(f"{p}: malformed TOML: {e}") from None
+        return from_dict(data, str(p))
+    names = available()
+    key = str(name_or_path).replace("-", "_").lower()
+    if key not in names:
+        raise ValueError(f"vehicle must be one of {names} or a path to a .toml file; "
+                         f"got {name_or_path!r}")
+    text = resources.files("vbi_backends.vehicles").joinpath("data", f"{key}.toml").read_bytes()
+    return from_dict(tomllib.loads(text.decode()), f"{key}.toml")
+
+
+def h20_44() -> Vehicle:
+    """The AASHTO H20-44 truck of the seed paper (Table 1): 3D, 7 DOF, 4 wheels.
+
+    DOFs: ``body.bounce``, ``body.pitch``, ``body.roll``, ``front_axle.bounce``,
+    ``front_axle.roll``, ``rear_axle.bounce``, ``rear_axle.roll``. Wheels: front
+    left, front right (x = 0), rear left, rear right (x = -4.27 m), y = +-0.915 m.
+    Body centre of mass 3.48633 m behind the front axle (20 / 80 % static
+    axle-load split). Total mass 18600 kg.
+    """
+    return load("h20_44")
+
+
+def moving_force(P: float | Sequence[float], axle_x: float | Sequence[float] = 0.0
+                 ) -> Vehicle:
+    """Moving constant vertical force(s): a vehicle with no DOFs.
+
+    Parameters
+    ----------
+    P : float or sequence of float
+        Downward force of each axle, N, > 0.
+    axle_x : float or sequence of float
+        Axle positions, m, from the front axle (0) backwards (<= 0), same length as ``P``.
+    """
+    Ps = np.atleast_1d(np.asarray(P, dtype=float))
+    xs = np.atleast_1d(np.asarray(axle_x, dtype=float))
+    if xs.shape != Ps.shape:
+        raise ValueError(f"axle_x must have one entry per force; got {xs.shape} for P "
+                         f"{Ps.shape}")
+    for p in Ps:
+        check_positive("P", p)
+    wheels = tuple(WheelSpec("", float(x), 0.0, np.inf, 0.0) for x in xs)
+    spec = VehicleSpec(name="moving force", bodies=(), springs=(), wheels=wheels,
+                       forces=tuple(float(p) for p in Ps), description="moving constant forces")
+    return build(spec)
+
+
+def sprung_mass(m: float = 5750.0, k: float = 1.595e6, c: float = 0.0) -> Vehicle:
+    """A single mass ``m`` (kg) on one spring ``k`` (N/m) and dashpot ``c`` (N s/m) that
+    is the tyre (unilateral contact). DOF ``body.bounce``. Defaults: the Yang & Yau (1997)
+    benchmark (5750 kg, 1595 kN/m, undamped)."""
+    spec = VehicleSpec(
+        name="sprung mass",
+        bodies=(BodySpec("body", check_positive("m", m), 0.0),),
+        springs=(),
+        wheels=(WheelSpec("body", 0.0, 0.0, check_positive("k", k),
+                          check_positive("c", c, allow_zero=True)),),
+        description=f"sprung mass m={m} kg, k={k} N/m, c={c} N s/m",
+    )
+    return build(spec)
+
+
+def quarter_car(ms: float = 250.0, mu: float = 37.5, ks: float = 15825.0, cs: float = 1500.0,
+                kt: float = 163250.0, ct: float = 0.0) -> Vehicle:
+    """Quarter car: sprung mass ``ms`` on suspension ``(ks, cs)`` over an unsprung mass
+    ``mu`` on a tyre ``(kt, ct)`` (kg, N/m, N s/m). DOFs ``body.bounce``, ``axle.bounce``.
+    Defaults: the IRI Golden Car scaled to a 250 kg sprung mass."""
+    spec = VehicleSpec(
+        name="quarter car",
+        bodies=(BodySpec("body", check_positive("ms", ms)),
+                BodySpec("axle", check_positive("mu", mu))),
+        springs=(SpringSpec("body", "axle", 0.0, 0.0, check_positive("ks", ks),
+                            check_positive("cs", cs, allow_zero=True)),),
+        wheels=(WheelSpec("axle", 0.0, 0.0, check_positive("kt", kt),
+                          check_positive("ct", ct, allow_zero=True)),),
+        description="quarter car",
+    )
+    return build(spec)
+
+
+def half_car(body_mass: float = 17000.0, pitch_inertia: float = 9.0e4,
+             axle_spacing: float = 4.27, body_x: float = -3.4863294117647055,
+             front_axle_mass: float = 600.0, rear_axle_mass: float = 1000.0,
+             ks_front: float = 2.32e5, ks_rear: float = 7.46e5,
+             cs_front: float = 5.0e4, cs_rear: float = 7.0e4,
+             kt_front: float = 1.57e6, kt_rear: float = 3.14e6,
+             ct_front: float = 200.0, ct_rear: float = 400.0) -> Vehicle:
+    """Pitch-plane two-axle vehicle (4 DOF: body bounce and pitch, axle bounces).
+
+    Front axle at x = 0, rear axle at ``-axle_spacing``, body centre of mass at
+    ``body_x`` (m, negative = behind the front axle). Masses kg, inertia kg m^2,
+    stiffnesses N/m, dampings N s/m, per axle (both sides together). Defaults:
+    the H20-44 values lumped per axle (equal to ``h20_44().planar()``).
+    """
+    s = check_positive("axle_spacing", axle_spacing)
+    if not -s <= body_x <= 0:
+        raise ValueError(f"body_x must lie between the axles, in [{-s}, 0] m; got {body_x}")
+    spec = VehicleSpec(
+        name="half car",
+        bodies=(BodySpec("body", check_positive("body_mass", body_mass), float(body_x),
+                         pitch_inertia=check_positive("pitch_inertia", pitch_inertia)),
+                BodySpec("front_axle", check_positive("front_axle_mass", front_axle_mass), 0.0),
+                BodySpec("rear_axle", check_positive("rear_axle_mass", rear_axle_mass), -s)),
+        springs=(SpringSpec("body", "front_axle", 0.0, 0.0, ks_front, cs_front),
+                 SpringSpec("body", "rear_axle", -s, 0.0, ks_rear, cs_rear)),
+        wheels=(WheelSpec("front_axle", 0.0, 0.0, kt_front, ct_front),
+                WheelSpec("rear_axle", -s, 0.0, kt_rear, ct_rear)),
+        description="pitch-plane two-axle vehicle",
+    )
+    return build(spec)

@@ -1,0 +1,493 @@
+"""Linear multibody vehicle models: rigid bodies, spring-dashpots and tyres.
+
+A vehicle is described by a :class:`VehicleSpec` (the data: bodies,
+spring-dashpot connections, wheels) and assembled into a :class:`Vehicle`
+(the matrices the backends integrate).
+
+Coordinates and signs (vehicle frame, fixed to the vehicle)
+-----------------------------------------------------------
+* ``x`` (m): longitudinal, positive FORWARD, measured from the FRONT axle
+  (front axle at ``x = 0``, rear axles at negative ``x``).
+* ``y`` (m): lateral, positive to the LEFT (the project's convention).
+* Vertical displacements positive UPWARDS.
+
+Each rigid body has a reference point ``(x_b, 0)`` (its centre of mass) and up
+to three DOFs: ``bounce`` (m, up), ``pitch`` (rad, positive nose-up, so a point
+ahead of the reference point moves up) and ``roll`` (rad, positive left side
+up). The vertical displacement of a body point ``(x, y)`` is::
+
+    u = bounce + (x - x_b) * pitch + y * roll
+
+(only the DOFs the body has; a body without a pitch inertia has no pitch DOF
+and is rigid in pitch). A body gets a pitch DOF when ``pitch_inertia`` is
+given and a roll DOF when ``roll_inertia`` is given.
+
+Matrices and the increment formulation
+--------------------------------------
+``M`` is diagonal (mass, pitch and roll inertias about the centre of mass).
+``K`` and ``C`` contain the SUSPENSION (body-to-body) springs and dashpots
+only; tyres are separate because their contact is unilateral. ``W`` (shape
+``(n_wheels, n_dof)``) maps the DOFs to the vertical displacement of each
+wheel's tyre base (hub). DOFs are measured from the STATIC EQUILIBRIUM on a
+flat rigid road under gravity, so the equations of motion read::
+
+    M q'' + C q' + K q = W.T @ (P - P0)
+
+with ``P`` the (compressive, >= 0) tyre contact forces and ``P0`` the static
+wheel loads (:meth:`Vehicle.static_wheel_loads`). In contact a tyre gives::
+
+    P = P0 + kt * (r + w - W q) + ct * d/dt (r + w - W q),   P >= 0
+
+(``r`` road elevation, ``w`` deck displacement under the wheel); when that
+expression would be tensile the wheel is lifted and ``P = 0``.
+
+A vehicle with no DOFs is a set of moving constant forces (``P = P0`` always).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from roadsurf._validation import check_positive
+
+__all__ = ["BodySpec", "SpringSpec", "Vehicle", "VehicleSpec", "WheelSpec", "build"]
+
+
+@dataclass(frozen=True)
+class BodySpec:
+    """A rigid body.
+
+    Parameters
+    ----------
+    name : str
+        Unique name; DOF names are ``"<name>.bounce"``, ``"<name>.pitch"``, ``"<name>.roll"``.
+    mass : float
+        kg, > 0.
+    x : float
+        Longitudinal position of the centre of mass, m (vehicle frame).
+    pitch_inertia, roll_inertia : float or None
+        kg m^2 about the centre of mass; ``None`` means no such DOF.
+    """
+
+    name: str
+    mass: float
+    x: float = 0.0
+    pitch_inertia: float | None = None
+    roll_inertia: float | None = None
+
+
+@dataclass(frozen=True)
+class SpringSpec:
+    """A vertical spring-dashpot joining point ``(x, y)`` of body ``a`` (above)
+    to the same point of body ``b`` (below).
+
+    Parameters
+    ----------
+    a, b : str
+        Body names.
+    x, y : float
+        Attachment point, m (vehicle frame).
+    k : float
+        Stiffness, N/m, > 0.
+    c : float
+        Viscous damping, N s/m, >= 0.
+    """
+
+    a: str
+    b: str
+    x: float
+    y: float
+    k: float
+    c: float = 0.0
+
+
+@dataclass(frozen=True)
+class WheelSpec:
+    """A tyre (vertical spring-dashpot, unilateral contact) under point ``(x, y)``
+    of body ``body``.
+
+    Parameters
+    ----------
+    body : str
+        Body carrying the wheel (an axle, or the body itself for a sprung mass).
+    x, y : float
+        Contact point, m (vehicle frame).
+    kt : float
+        Tyre stiffness, N/m, > 0.
+    ct : float
+        Tyre damping, N s/m, >= 0.
+    road_y : tuple of float, optional
+        Lateral positions (vehicle frame) where the road is read for this wheel;
+        the wheel sees their AVERAGE elevation. Default ``(y,)``. Lumped wheels of
+        reduced vehicles keep the positions of the wheels they replace.
+    """
+
+    body: str
+    x: float
+    y: float
+    kt: float
+    ct: float = 0.0
+    road_y: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """The data of a vehicle: bodies, suspensions, wheels (see the module docstring).
+
+    ``forces`` (N, one per wheel) is only used by vehicles without bodies
+    (moving constant forces).
+    """
+
+    name: str
+    bodies: tuple[BodySpec, ...]
+    springs: tuple[SpringSpec, ...]
+    wheels: tuple[WheelSpec, ...]
+    forces: tuple[float, ...] | None = None
+    description: str = ""
+
+
+def _check_spec(spec: VehicleSpec) -> None:
+    names = [b.name for b in spec.bodies]
+    if len(set(names)) != len(names):
+        raise ValueError(f"vehicle body names must be unique; got {names}")
+    for b in spec.bodies:
+        check_positive(f"mass of body {b.name!r}", b.mass)
+        if b.pitch_inertia is not None:
+            check_positive(f"pitch_inertia of body {b.name!r}", b.pitch_inertia)
+        if b.roll_inertia is not None:
+            check_positive(f"roll_inertia of body {b.name!r}", b.roll_inertia)
+    for s in spec.springs:
+        for end in (s.a, s.b):
+            if end not in names:
+                raise ValueError(f"spring joins unknown body {end!r}; bodies are {names}")
+        if s.a == s.b:
+            raise ValueError(f"spring joins body {s.a!r} to itself")
+        check_positive(f"suspension stiffness k ({s.a}-{s.b})", s.k)
+        check_positive(f"suspension damping c ({s.a}-{s.b})", s.c, allow_zero=True)
+    if not spec.wheels:
+        raise ValueError(f"vehicle {spec.name!r} must have at least one wheel")
+    for w in spec.wheels:
+        if spec.bodies:
+            if w.body not in names:
+                raise ValueError(f"wheel on unknown body {w.body!r}; bodies are {names}")
+            check_positive(f"tyre stiffness kt ({w.body})", w.kt)
+            check_positive(f"tyre damping ct ({w.body})", w.ct, allow_zero=True)
+    if not spec.bodies:
+        if spec.forces is None or len(spec.forces) != len(spec.wheels):
+            raise ValueError("a vehicle without bodies needs one force per wheel")
+        for f in spec.forces:
+            check_positive("moving force P", f)
+
+
+@dataclass(eq=False)
+class Vehicle:
+    """An assembled linear vehicle (see the module docstring for the equations).
+
+    Attributes
+    ----------
+    spec : VehicleSpec
+        The data it was built from (used by the reductions).
+    dof_names : tuple of str, length n_dof
+    M, K, C : ndarray, shape (n_dof, n_dof)
+        Mass (kg, kg m^2), suspension stiffness (N/m) and damping (N s/m).
+    W : ndarray, shape (n_wheels, n_dof)
+        Wheel-hub vertical displacement = ``W @ q``.
+    wheel_x, wheel_y : ndarray, shape (n_wheels,)
+        Contact points, m (x from the front axle, positive forward; y positive left).
+    kt, ct : ndarray, shape (n_wheels,)
+        Tyre stiffness (N/m; ``inf`` for a moving force) and damping (N s/m).
+    wheel_road_y : tuple of tuple of float
+        Per wheel, the lateral positions whose road elevations are averaged.
+    comfort_dof : int or None
+        Index of the DOF used for ride comfort (the bounce of the heaviest body).
+    """
+
+    spec: VehicleSpec
+    dof_names: tuple[str, ...]
+    M: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    W: np.ndarray
+    wheel_x: np.ndarray
+    wheel_y: np.ndarray
+    kt: np.ndarray
+    ct: np.ndarray
+    wheel_road_y: tuple[tuple[float, ...], ...]
+    comfort_dof: int | None
+    _forces: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def name(self) -> str:
+        """Vehicle name."""
+        return self.spec.name
+
+    @property
+    def n_dof(self) -> int:
+        """Number of vehicle DOFs (0 for moving forces)."""
+        return len(self.dof_names)
+
+    @property
+    def n_wheels(self) -> int:
+        """Number of wheels (contact points)."""
+        return len(self.wheel_x)
+
+    @property
+    def length(self) -> float:
+        """Wheelbase: distance from the rearmost wheel to the front axle, m."""
+        return float(np.max(self.wheel_x) - np.min(self.wheel_x))
+
+    @property
+    def mass(self) -> float:
+        """Total mass, kg (0 for moving forces)."""
+        return float(sum(b.mass for b in self.spec.bodies))
+
+    @property
+    def is_force(self) -> bool:
+        """True for a set of moving constant forces (no DOFs)."""
+        return self.n_dof == 0
+
+    def static_wheel_loads(self, gravity: float = 9.81) -> np.ndarray:
+        """Static wheel loads ``P0`` (N, compressive positive), shape (n_wheels,).
+
+        Solved on a flat rigid road: ``(K + W.T kt W) q_s = -g m`` and
+        ``P0 = -kt * (W q_s)``. For moving forces, the given forces
+        (independent of ``gravity``).
+        """
+        if self.is_force:
+            return np.array(self._forces, dtype=float)
+        g = check_positive("gravity", gravity)
+        ktot = self.K + self.W.T @ (self.kt[:, None] * self.W)
+        fg = np.zeros(self.n_dof)
+        for i, name in enumerate(self.dof_names):
+            if name.endswith(".bounce"):
+                fg[i] = -self.M[i, i] * g
+        qs = np.linalg.solve(ktot, fg)
+        return -self.kt * (self.W @ qs)
+
+    def eigenfrequencies(self) -> np.ndarray:
+        """Undamped natural frequencies on a rigid road with all wheels in contact, Hz,
+        ascending, shape (n_dof,). Empty for moving forces."""
+        if self.is_force:
+            return np.zeros(0)
+        import scipy.linalg as sla
+
+        ktot = self.K + self.W.T @ (self.kt[:, None] * self.W)
+        lam = sla.eigh(ktot, self.M, eigvals_only=True)
+        return np.sqrt(np.clip(lam, 0.0, None)) / (2 * math.pi)
+
+    # ---- reductions -------------------------------------------------------
+    def planar(self) -> Vehicle:
+        """The pitch-plane (2D) model of this vehicle.
+
+        Rule: every roll DOF is removed; springs and wheels with the same bodies
+        and the same ``x`` (the left and right sides of an axle) are lumped into
+        one at ``y = 0`` with summed stiffness and damping; the masses and the
+        pitch inertias are unchanged. A lumped wheel reads the AVERAGE of the road
+        under the wheels it replaces (the bounce input of the lumped axle). For a
+        laterally symmetric vehicle the pitch-plane modes (bounce, pitch, axle
+        hop) of the 3D model are reproduced exactly.
+        """
+        spec = self.spec
+        bodies = tuple(replace(b, roll_inertia=None) for b in spec.bodies)
+        springs: dict[tuple, list] = {}
+        for s in spec.springs:
+            key = (s.a, s.b, s.x)
+            e = springs.setdefault(key, [0.0, 0.0])
+            e[0] += s.k
+            e[1] += s.c
+        wheels: dict[tuple, list] = {}
+        forces: dict[tuple, float] = {}
+        for i, w in enumerate(spec.wheels):
+            key = (w.body, w.x)
+            e = wheels.setdefault(key, [0.0, 0.0, []])
+            e[0] += w.kt
+            e[1] += w.ct
+            e[2].extend(w.road_y if w.road_y is not None else (w.y,))
+            if spec.forces is not None:
+                forces[key] = forces.get(key, 0.0) + spec.forces[i]
+        new = VehicleSpec(
+            name=f"{spec.name} (planar)",
+            bodies=bodies,
+            springs=tuple(SpringSpec(a, b, x, 0.0, k, c) for (a, b, x), (k, c) in springs.items()),
+            wheels=tuple(WheelSpec(b, x, 0.0, kt, ct, tuple(ry))
+                         for (b, x), (kt, ct, ry) in wheels.items()),
+            forces=tuple(forces.values()) if spec.forces is not None else None,
+            description=f"pitch-plane reduction of {spec.name}",
+        )
+        return build(new)
+
+    def vertical(self, gravity: float = 9.81) -> Vehicle:
+        """The vertical-only (1D) model of this vehicle.
+
+        Rule (applied to the :meth:`planar` model): every pitch DOF is removed
+        by SPLITTING each pitching body into one sprung mass per suspension
+        line, the mass share of a line being its static suspension force
+        divided by ``gravity``; each share keeps the suspension (summed left and
+        right) of its line. So the static axle loads are exactly those of the 3D
+        vehicle, every DOF is a bounce (sprung-mass bounce per axle + axle
+        bounces), and a multi-axle vehicle becomes independent quarter cars that
+        interact only through the bridge. The pitch inertia is dropped (exact when
+        the dynamic index ``I_pitch / (m a b)`` is 1). Bodies without pitch and
+        vehicles without pitching bodies are unchanged.
+        """
+        pl = self.planar()
+        spec = pl.spec
+        pitching = [b for b in spec.bodies if b.pitch_inertia is not None]
+        if not pitching:
+            return build(replace(spec, name=f"{self.spec.name} (vertical)"))
+        g = check_positive("gravity", gravity)
+        # static suspension forces of the planar model
+        ktot = pl.K + pl.W.T @ (pl.kt[:, None] * pl.W)
+        fg = np.array([-pl.M[i, i] * g if n.endswith(".bounce") else 0.0
+                       for i, n in enumerate(pl.dof_names)])
+        qs = np.linalg.solve(ktot, fg)
+        index = {n: i for i, n in enumerate(pl.dof_names)}
+        bodymap = {b.name: b for b in spec.bodies}
+
+        def point_disp(bname: str, x: float) -> float:
+            b = bodymap[bname]
+            u = qs[index[f"{bname}.bounce"]]
+            if b.pitch_inertia is not None:
+                u += (x - b.x) * qs[index[f"{bname}.pitch"]]
+            return u
+
+        bodies = [b for b in spec.bodies if b.pitch_inertia is None]
+        springs = [s for s in spec.springs
+                   if bodymap[s.a].pitch_inertia is None and bodymap[s.b].pitch_inertia is None]
+        for b in pitching:
+            lines = [s for s in spec.springs if b.name in (s.a, s.b)]
+            total = 0.0
+            shares = []
+            for s in lines:
+                if s.a != b.name:
+                    raise ValueError(
+                        f"vertical(): body {b.name!r} must sit ABOVE its springs (spring "
+                        f"{s.a}-{s.b}); this topology has no vertical reduction")
+                if bodymap[s.b].pitch_inertia is not None:
+                    raise ValueError("vertical(): two pitching bodies joined by a spring "
+                                     "have no vertical reduction")
+                # compression force in the spring (positive when it carries weight)
+                force = s.k * (point_disp(s.b, s.x) - point_disp(s.a, s.x))
+                shares.append(force / g)
+                total += force / g
+            if not math.isclose(total, b.mass, rel_tol=1e-6):
+                raise ValueError(
+                    f"vertical(): body {b.name!r} is not carried by its springs alone "
+                    f"(shares {total:.6g} kg vs mass {b.mass:.6g} kg)")
+            for s, m in zip(lines, shares):
+                if m <= 0:
+                    raise ValueError(
+                        f"vertical(): suspension line at x={s.x} of body {b.name!r} carries a "
+                        f"non-positive static load ({m * g:.6g} N)")
+                sub = f"{b.name}@{s.b}"
+                bodies.append(BodySpec(sub, m, s.x))
+                springs.append(SpringSpec(sub, s.b, s.x, 0.0, s.k, s.c))
+        wheels = tuple(w for w in spec.wheels)
+        if any(bodymap[w.body].pitch_inertia is not None for w in wheels):
+            raise ValueError("vertical(): wheels directly on a pitching body have no "
+                             "vertical reduction")
+        new = VehicleSpec(name=f"{self.spec.name} (vertical)", bodies=tuple(bodies),
+                          springs=tuple(springs), wheels=wheels,
+                          description=f"vertical-only reduction of {self.spec.name}")
+        return build(new)
+
+    def describe(self) -> str:
+        """A short multi-line text description (DOFs, wheels, frequencies)."""
+        lines = [f"{self.name}: {self.n_dof} DOF, {self.n_wheels} wheels, "
+                 f"mass {self.mass:.6g} kg"]
+        if not self.is_force:
+            lines.append("DOFs: " + ", ".join(self.dof_names))
+            f = ", ".join(f"{v:.3g}" for v in self.eigenfrequencies())
+            lines.append(f"frequencies (Hz): {f}")
+        p0 = self.static_wheel_loads()
+        for i in range(self.n_wheels):
+            lines.append(f"wheel {i}: x={self.wheel_x[i]:+.4g} m y={self.wheel_y[i]:+.4g} m "
+                         f"P0={p0[i]:.6g} N")
+        return "\n".join(lines)
+
+
+def build(spec: VehicleSpec) -> Vehicle:
+    """Assemble a :class:`Vehicle` from its :class:`VehicleSpec`.
+
+    Raises
+    ------
+    ValueError
+        On non-positive masses, inertias or stiffnesses, negative damping,
+        unknown body names, or a vehicle that is not supported by its tyres
+        (singular static stiffness).
+    """
+    _check_spec(spec)
+    names: list[str] = []
+    col: dict[tuple[str, str], int] = {}
+    mdiag: list[float] = []
+    for b in spec.bodies:
+        for dof, inertia in (("bounce", b.mass), ("pitch", b.pitch_inertia),
+                             ("roll", b.roll_inertia)):
+            if inertia is None:
+                continue
+            col[(b.name, dof)] = len(names)
+            names.append(f"{b.name}.{dof}")
+            mdiag.append(float(inertia))
+    n = len(names)
+    bodymap = {b.name: b for b in spec.bodies}
+
+    def row(bname: str, x: float, y: float) -> np.ndarray:
+        r = np.zeros(n)
+        b = bodymap[bname]
+        r[col[(bname, "bounce")]] = 1.0
+        if (bname, "pitch") in col:
+            r[col[(bname, "pitch")]] = x - b.x
+        if (bname, "roll") in col:
+            r[col[(bname, "roll")]] = y
+        return r
+
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    for s in spec.springs:
+        d = row(s.a, s.x, s.y) - row(s.b, s.x, s.y)
+        K += s.k * np.outer(d, d)
+        C += s.c * np.outer(d, d)
+    nw = len(spec.wheels)
+    W = np.zeros((nw, n))
+    if n:
+        for i, w in enumerate(spec.wheels):
+            W[i] = row(w.body, w.x, w.y)
+        kt = np.array([w.kt for w in spec.wheels], dtype=float)
+        ct = np.array([w.ct for w in spec.wheels], dtype=float)
+    else:
+        kt = np.full(nw, np.inf)
+        ct = np.zeros(nw)
+    mass = [bodymap[b].mass for b in bodymap]
+    comfort = None
+    if n:
+        heaviest = spec.bodies[int(np.argmax(mass))].name
+        comfort = col[(heaviest, "bounce")]
+    veh = Vehicle(
+        spec=spec,
+        dof_names=tuple(names),
+        M=np.diag(mdiag) if n else np.zeros((0, 0)),
+        K=K,
+        C=C,
+        W=W,
+        wheel_x=np.array([w.x for w in spec.wheels], dtype=float),
+        wheel_y=np.array([w.y for w in spec.wheels], dtype=float),
+        kt=kt,
+        ct=ct,
+        wheel_road_y=tuple(tuple(float(v) for v in (w.road_y if w.road_y else (w.y,)))
+                           for w in spec.wheels),
+        comfort_dof=comfort,
+        _forces=np.array(spec.forces, dtype=float) if spec.forces is not None else None,
+    )
+    if n:
+        ktot = K + W.T @ (kt[:, None] * W)
+        if np.linalg.matrix_rank(ktot) < n:
+            raise ValueError(f"vehicle {spec.name!r} is not fully supported by its springs "
+                             "and tyres (singular stiffness): check the connections")
+    if abs(np.max(veh.wheel_x)) > 1e-9:
+        raise ValueError(f"wheel x positions are measured from the FRONT axle (the front-most "
+                         f"wheel must be at x = 0, the others behind it at x < 0); got "
+                         f"{veh.wheel_x.tolist()}")
+    return veh
