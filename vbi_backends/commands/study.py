@@ -1,0 +1,131 @@
+"""``vbi study``: run (or resume) a model-fidelity comparison study."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+NAME = "study"
+HELP = """Run a paired Monte Carlo study: samples x speeds x road descriptions x backends.
+
+Every finished task is committed at once to <output>/study.sqlite; rerunning the
+same command resumes and computes only the missing (and failed) tasks. Writes
+metrics.csv (one row per task), summary.csv (mean, std, percentiles, paired
+differences against the reference description with confidence intervals) and
+report.md with figures. Without a study file, runs the small built-in demo study.
+
+examples:
+  vbi study                                   # the built-in demo study
+  vbi study study.toml -o results/ --workers 2
+  vbi study study.toml -o results/ --scheduler tcp://10.0.0.5:8786
+"""
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", nargs="?", default=None,
+                        help="study TOML file (default: the built-in demo study)")
+    parser.add_argument("-o", "--output", default=None,
+                        help="output folder (default: ./<study name>-results)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local worker processes (default: all cores)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDR",
+                        help="run on a Dask cluster, e.g. tcp://HOST:8786 (extra 'dask')")
+    parser.add_argument("--timeout", type=float, default=10.0,
+                        help="seconds to wait for the Dask scheduler (default 10)")
+    parser.add_argument("--samples", type=int, default=None,
+                        help="override the number of samples (a grown study resumes)")
+    parser.add_argument("--force", action="store_true",
+                        help="discard an output folder that holds a different study")
+    parser.add_argument("--progress", dest="progress", action="store_true", default=None,
+                        help="always show the progress bar (default: only on a terminal)")
+    parser.add_argument("--no-progress", dest="progress", action="store_false",
+                        help="never show the progress bar")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="validate the study and print the grid, run nothing")
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Treat SIGTERM like Ctrl-C so the pool is stopped cleanly (committed tasks stay)."""
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not in the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def connect_scheduler(address: str, timeout: float) -> Any:
+    """Connect a ``dask.distributed`` client; a clear :class:`ValueError` if unreachable."""
+    from vbi_backends.study import StudyError
+
+    try:
+        from distributed import Client
+    except ImportError:
+        raise StudyError("--scheduler needs dask.distributed: pip install "
+                         "'roadsurf-vbi[dask]'") from None
+    if timeout <= 0:
+        raise StudyError(f"--timeout must be > 0 seconds; got {timeout!r}")
+    try:
+        return Client(address, timeout=f"{timeout}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        raise StudyError(f"--scheduler {address!r}: cannot reach the Dask scheduler within "
+                         f"{timeout:g} s ({type(exc).__name__}: {msg})") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from vbi_backends.study import StudyError, load_study, run_study
+
+    study = load_study(args.file)
+    if args.samples is not None:
+        study = study.with_overrides(samples=args.samples)
+    if args.workers is not None and args.workers < 1:
+        raise StudyError(f"--workers must be >= 1; got {args.workers}")
+    out = Path(args.output) if args.output else Path(f"{study.name}-results")
+    if args.dry_run:
+        print(f"study {study.name!r}: {study.samples} samples x {len(study.speeds)} speeds x "
+              f"{len(study.descriptions)} descriptions x {len(study.backends)} backends = "
+              f"{study.n_tasks} tasks -> {out}")
+        return 0
+    client = None
+    executor = None
+    max_in_flight = None
+    if args.scheduler:
+        client = connect_scheduler(args.scheduler, args.timeout)
+        executor = client.get_executor()
+        nthreads = sum(client.nthreads().values()) or 1
+        max_in_flight = 2 * nthreads
+    try:
+        with _sigterm_as_interrupt():
+            res = run_study(study, out, executor=executor, workers=args.workers,
+                            force=args.force, progress=args.progress,
+                            max_in_flight=max_in_flight)
+    except KeyboardInterrupt:
+        print(f"vbi study: interrupted; finished tasks are saved in {out / 'study.sqlite'}; "
+              "rerun the same command to resume", file=sys.stderr)
+        return 130
+    finally:
+        if client is not None:
+            client.close()
+    n_failed_total = res.n_failed_total
+    print(f"{study.name}: {res.n_tasks} tasks ({res.n_skipped} already done, {res.n_ran} run "
+          f"now: {res.n_ok} ok, {res.n_failed} failed) in {res.elapsed:.1f} s")
+    print(f"results in {out}/: metrics.csv, summary.csv, report.md, figures/")
+    if n_failed_total:
+        print(f"vbi study: {n_failed_total} task(s) failed (see {out / 'failures.csv'}); "
+              "rerun the same command to retry them", file=sys.stderr)
+        return 1
+    return 0
+

@@ -1,0 +1,1 @@
+"""Data files shipped with vbi_backends (built-in studies)."""

@@ -1,0 +1,292 @@
+"""Outputs of a study: ``metrics.csv``, ``summary.csv``, ``failures.csv``, ``report.md``, figures.
+
+Everything is generated from the store (never from the in-memory results of a
+run), so a resumed study writes exactly the same files as an uninterrupted one.
+Figures use :class:`matplotlib.figure.Figure` directly (no pyplot, no window).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .definition import METRICS, Study
+from .store import StudyStore
+from .summary import metrics_table, summarize, write_csv
+
+__all__ = ["write_outputs"]
+
+_FIG_DPI = 110
+
+
+def write_outputs(study: Study, store: StudyStore, folder: str | os.PathLike[str]
+                  ) -> dict[str, Path]:
+    """Write the tables, figures and Markdown report of ``study`` into ``folder``.
+
+    Returns
+    -------
+    dict of str to Path
+        ``metrics``, ``summary``, ``report``, ``failures`` (only if a task failed)
+        and one entry per figure.
+    """
+    folder = Path(folder)
+    rows = store.rows(study.tasks())
+    out: dict[str, Path] = {}
+    header, body = metrics_table(study, rows)
+    out["metrics"] = folder / "metrics.csv"
+    write_csv(out["metrics"], header, body)
+    sh, sb = summarize(study, rows)
+    out["summary"] = folder / "summary.csv"
+    write_csv(out["summary"], sh, sb)
+    failed = [r for r in rows if r["status"] != "ok"]
+    fpath = folder / "failures.csv"
+    if failed:
+        write_csv(fpath, ["sample", "speed", "description", "backend", "error"],
+                  [[r["sample"], r["speed"], r["description"], r["backend"],
+                    (r["error"] or "").splitlines()[0] if r["error"] else ""] for r in failed])
+        out["failures"] = fpath
+    elif fpath.exists():
+        fpath.unlink()
+    figdir = folder / "figures"
+    figdir.mkdir(exist_ok=True)
+    summary = [dict(zip(sh, r)) for r in sb]
+    out.update(_figures(study, rows, summary, figdir))
+    out["report"] = folder / "report.md"
+    _write_report(study, rows, summary, out, out["report"])
+    return out
+
+
+# ----------------------------------------------------------------------------
+# Figures
+# ----------------------------------------------------------------------------
+
+def _save(fig: Any, path: Path) -> Path:
+    from roadsurf.cli import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=_FIG_DPI)
+    return path
+
+
+def _values(rows: Sequence[dict[str, Any]], metric: str, **where: Any) -> np.ndarray:
+    return np.array([r["metrics"].get(metric, math.nan) for r in rows
+                     if r["status"] == "ok" and all(r[k] == v for k, v in where.items())],
+                    dtype=float)
+
+
+def _band_plot(ax: Any, speeds: Sequence[float], rows: Sequence[dict[str, Any]], metric: str,
+               label: str, color: Any, **where: Any) -> None:
+    lo, med, hi, vs = [], [], [], []
+    for v in speeds:
+        x = _values(rows, metric, speed=v, **where)
+        x = x[np.isfinite(x)]
+        if x.size:
+            q = np.percentile(x, [5, 50, 95])
+            lo.append(q[0])
+            med.append(q[1])
+            hi.append(q[2])
+            vs.append(v)
+    if vs:
+        ax.fill_between(vs, lo, hi, color=color, alpha=0.18, lw=0)
+        ax.plot(vs, med, "o-", color=color, label=label, ms=4)
+
+
+def _grid_fig(n: int, *, width: float = 4.2, height: float = 3.2) -> tuple[Any, list[Any]]:
+    from matplotlib.figure import Figure
+
+    ncol = min(n, 3)
+    nrow = math.ceil(n / ncol)
+    fig = Figure(figsize=(width * ncol, height * nrow), layout="constrained")
+    axes = [fig.add_subplot(nrow, ncol, i + 1) for i in range(n)]
+    return fig, axes
+
+
+def _colors(n: int) -> list[Any]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    return [cmap(i % 10) for i in range(n)]
+
+
+def _figures(study: Study, rows: Sequence[dict[str, Any]], summary: list[dict[str, Any]],
+             figdir: Path) -> dict[str, Path]:
+    out: dict[str, Path] = {}
+    names = study.metric_names
+    daf = [n for n in names if n.startswith("daf_")]
+    speeds = list(study.speeds)
+    if daf:
+        m = daf[0]
+        # DAF vs speed, one panel per backend, a band per description.
+        fig, axes = _grid_fig(len(study.backends))
+        cols = _colors(len(study.descriptions))
+        for ax, b in zip(axes, study.backends):
+            for d, c in zip(study.descriptions, cols):
+                _band_plot(ax, speeds, rows, m, d, c, backend=b, description=d)
+            ax.set(title=f"backend: {b}", xlabel="speed (m/s)", ylabel=m)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.suptitle(f"{m}: median and 5-95 % band per road description")
+        out["fig_daf_descriptions"] = _save(fig, figdir / "daf_vs_speed_descriptions.png")
+        # DAF vs speed, one panel per description, a band per backend.
+        fig, axes = _grid_fig(len(study.descriptions))
+        cols = _colors(len(study.backends))
+        for ax, d in zip(axes, study.descriptions):
+            for b, c in zip(study.backends, cols):
+                _band_plot(ax, speeds, rows, m, b, c, backend=b, description=d)
+            ax.set(title=f"road: {d}", xlabel="speed (m/s)", ylabel=m)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.suptitle(f"{m}: median and 5-95 % band per backend")
+        out["fig_daf_backends"] = _save(fig, figdir / "daf_vs_speed_backends.png")
+        # Histograms at the highest speed.
+        v = max(speeds)
+        fig, axes = _grid_fig(len(study.backends))
+        cols = _colors(len(study.descriptions))
+        for ax, b in zip(axes, study.backends):
+            allx = _values(rows, m, speed=v, backend=b)
+            allx = allx[np.isfinite(allx)]
+            if allx.size:
+                lo, hi = float(allx.min()), float(allx.max())
+                edges = np.linspace(lo, hi if hi > lo else lo + 1e-9, 16)
+                for d, c in zip(study.descriptions, cols):
+                    x = _values(rows, m, speed=v, backend=b, description=d)
+                    ax.hist(x[np.isfinite(x)], bins=edges, histtype="step", color=c, label=d,
+                            lw=1.5)
+            ax.set(title=f"backend: {b}, {v:g} m/s", xlabel=m, ylabel="count")
+            ax.legend(fontsize=8)
+        out["fig_histograms"] = _save(fig, figdir / "daf_histograms.png")
+        # Paired differences against the reference description.
+        others = [d for d in study.descriptions if d != study.reference]
+        if others:
+            fig, axes = _grid_fig(len(study.backends))
+            cols = _colors(len(study.descriptions))
+            for ax, b in zip(axes, study.backends):
+                for d, c in zip(study.descriptions, cols):
+                    if d == study.reference:
+                        continue
+                    s = [r for r in summary if r["metric"] == m and r["backend"] == b
+                         and r["description"] == d]
+                    vs = np.array([r["speed"] for r in s])
+                    mu = np.array([r["diff_mean"] for r in s])
+                    err = np.array([[r["diff_mean"] - r["diff_low"] for r in s],
+                                    [r["diff_high"] - r["diff_mean"] for r in s]])
+                    ax.errorbar(vs, mu, yerr=err, fmt="o-", color=c, capsize=3, ms=4,
+                                label=f"{d} - {study.reference}")
+                ax.axhline(0.0, color="k", lw=0.8)
+                ax.set(title=f"backend: {b}", xlabel="speed (m/s)",
+                       ylabel=f"paired difference of {m}")
+                ax.grid(alpha=0.3)
+                ax.legend(fontsize=8)
+            fig.suptitle(f"paired difference vs '{study.reference}' with "
+                         f"{study.confidence:.0%} confidence interval")
+            out["fig_paired"] = _save(fig, figdir / "paired_differences.png")
+    comfort = [n for n in ("body_acc_rms_wk", "body_acc_rms") if n in names]
+    if comfort:
+        fig, axes = _grid_fig(len(comfort) * len(study.backends))
+        cols = _colors(len(study.descriptions))
+        i = 0
+        for m in comfort:
+            for b in study.backends:
+                ax = axes[i]
+                i += 1
+                for d, c in zip(study.descriptions, cols):
+                    _band_plot(ax, speeds, rows, m, d, c, backend=b, description=d)
+                ax.set(title=f"{m}, backend: {b}", xlabel="speed (m/s)",
+                       ylabel=f"{m} ({METRICS[m][0]})")
+                ax.grid(alpha=0.3)
+                ax.legend(fontsize=8)
+        fig.suptitle("vehicle comfort: body acceleration RMS (median, 5-95 % band)")
+        out["fig_comfort"] = _save(fig, figdir / "comfort.png")
+    return out
+
+
+# ----------------------------------------------------------------------------
+# Markdown
+# ----------------------------------------------------------------------------
+
+def _g(v: Any, digits: int = 4) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.{digits}g}"
+    return str(v)
+
+
+def _write_report(study: Study, rows: Sequence[dict[str, Any]], summary: list[dict[str, Any]],
+                  out: dict[str, Path], path: Path) -> None:
+    from roadsurf.cli import atomic_path
+
+    n_ok = sum(r["status"] == "ok" for r in rows)
+    n_failed = sum(r["status"] != "ok" for r in rows)
+    missing = study.n_tasks - len(rows)
+    lines = [f"# {study.title}", ""]
+    lines += [
+        f"Study `{study.name}`: {study.samples} samples x {len(study.speeds)} speeds x "
+        f"{len(study.descriptions)} road descriptions x {len(study.backends)} backends = "
+        f"{study.n_tasks} tasks; {n_ok} finished, {n_failed} failed"
+        + (f", {missing} not run yet" if missing else "") + ".",
+        "",
+        f"- study seed: {study.seed} (sample i uses `SeedSequence({study.seed}, "
+        "spawn_key=(i,))` for every speed, description and backend: paired comparisons)",
+        f"- speeds (m/s): {', '.join(f'{v:g}' for v in study.speeds)}",
+        f"- road descriptions: {', '.join(study.descriptions)} "
+        f"(reference: `{study.reference}`)",
+        f"- backends: {', '.join(study.backends)}",
+        f"- road: {_kv(study.road)}",
+        f"- bridge: {_kv(study.bridge)}",
+        f"- vehicle: {_kv(study.vehicle)}",
+    ]
+    if study.bumps:
+        lines.append(f"- bumps: {'; '.join(_kv(b) for b in study.bumps)}")
+    lines += ["", "Tables: `metrics.csv` (one row per task), `summary.csv` (statistics per "
+              "speed x description x backend x metric).", ""]
+    key = [n for n in study.metric_names if n.startswith("daf_")][:2]
+    key += [n for n in ("body_acc_rms_wk", "max_contact_force") if n in study.metric_names]
+    pct = [f"p{p:g}" for p in study.percentiles]
+    for m in key:
+        lines += [f"## {m}", "",
+                  f"Mean, standard deviation, percentiles, and the paired difference against "
+                  f"`{study.reference}` with its {study.confidence:.0%} confidence interval.",
+                  "",
+                  "| speed (m/s) | description | backend | n | mean | std | "
+                  + " | ".join(pct) + " | diff | CI |",
+                  "|" + "---|" * (8 + len(pct))]
+        for r in summary:
+            if r["metric"] != m:
+                continue
+            ci = ("" if r["description"] == study.reference or math.isnan(r["diff_low"])
+                  else f"[{_g(r['diff_low'])}, {_g(r['diff_high'])}]")
+            diff = "" if r["description"] == study.reference else _g(r["diff_mean"])
+            lines.append(f"| {r['speed']:g} | {r['description']} | {r['backend']} | {r['n']} | "
+                         f"{_g(r['mean'])} | {_g(r['std'])} | "
+                         + " | ".join(_g(r[p]) for p in pct) + f" | {diff} | {ci} |")
+        lines.append("")
+    figs = [(k, p) for k, p in out.items() if k.startswith("fig_")]
+    if figs:
+        lines += ["## Figures", ""]
+        titles = {"fig_daf_descriptions": "DAF vs speed per road description",
+                  "fig_daf_backends": "DAF vs speed per backend",
+                  "fig_histograms": "DAF histograms at the highest speed",
+                  "fig_paired": "Paired differences against the reference description",
+                  "fig_comfort": "Vehicle comfort"}
+        for k, p in figs:
+            lines += [f"### {titles.get(k, k)}", "",
+                      f"![{titles.get(k, k)}]({p.relative_to(path.parent).as_posix()})", ""]
+    if n_failed:
+        lines += ["## Failed tasks", "", "Rerun the same command to retry them. First line of "
+                  "each error (full tracebacks in `study.sqlite`, table `tasks`):", ""]
+        for r in rows:
+            if r["status"] != "ok":
+                first = (r["error"] or "").splitlines()[0] if r["error"] else ""
+                lines.append(f"- sample {r['sample']}, {r['speed']:g} m/s, {r['description']}, "
+                             f"{r['backend']}: `{first}`")
+        lines.append("")
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines), encoding="utf-8")
+
+
+def _kv(d: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in d.items())

@@ -1,0 +1,438 @@
+"""Run a study on any :class:`concurrent.futures.Executor`, resumably.
+
+:func:`run_study` submits the missing tasks of a study to an executor (a local
+process pool by default, or the executor of a ``dask.distributed`` client),
+keeps a bounded number of tasks in flight, and commits every returned task to
+the SQLite store at once, from this (the parent) process. A killed run loses
+nothing that was committed; running it again computes only the missing and the
+failed tasks. Results depend only on the study and the task key, never on the
+executor, the number of workers or the completion order; the output tables
+are written from the store in grid order.
+
+Workers run :func:`execute_task`, a top-level (picklable) function that calls
+the task function and turns any exception into a ``"failed"``
+:class:`~vbi_backends.study.store.TaskOutcome` (error and traceback), so a
+failing task never stops the others.
+"""
+
+from __future__ import annotations
+
+import functools
+import multiprocessing
+import os
+import socket
+import sys
+import threading
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+from .definition import Study, StudyError, Task, load_study
+from .store import StudyStore, TaskOutcome
+
+__all__ = ["Progress", "StudyRun", "execute_task", "run_study", "task_identity"]
+
+TaskFn = Callable[[Study, Task], Any]
+
+#: Stop the study after this many consecutive isolated tasks killed their worker.
+_MAX_CRASHES_IN_A_ROW = 3
+
+
+# ----------------------------------------------------------------------------
+# Worker side
+# ----------------------------------------------------------------------------
+
+def execute_task(task_fn: TaskFn, study: Study, task: Task) -> TaskOutcome:
+    """Run one task in a worker and package its outcome.
+
+    Parameters
+    ----------
+    task_fn : callable
+        ``task_fn(study, task)`` returning a mapping ``{metric: float}`` or a
+        pair ``(metrics, histories)`` with ``histories`` a mapping of arrays.
+    study : Study
+    task : Task
+
+    Returns
+    -------
+    TaskOutcome
+        ``status="ok"`` with the metrics, or ``status="failed"`` with
+        ``"Type: message"`` and the traceback if ``task_fn`` raised an
+        :class:`Exception` (``KeyboardInterrupt``/``SystemExit`` propagate).
+    """
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    t0 = time.perf_counter()
+    try:
+        out = task_fn(study, task)
+        histories = None
+        if isinstance(out, tuple) and len(out) == 2:
+            out, histories = out
+        if not isinstance(out, Mapping):
+            raise TypeError(f"task function must return a mapping of metrics; got "
+                            f"{type(out).__name__}")
+        metrics = {str(k): float(v) for k, v in out.items()}
+        if histories is not None and not study.time_histories:
+            histories = None
+        return TaskOutcome(task.key, "ok", metrics, None, time.perf_counter() - t0, worker,
+                           dict(histories) if histories else None)
+    except Exception as exc:
+        err = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
+        return TaskOutcome(task.key, "failed", {}, err, time.perf_counter() - t0, worker)
+
+
+def _watch_parent(parent: int) -> None:  # pragma: no cover - runs in worker processes
+    """Exit this worker when its parent process dies (e.g. the runner was SIGKILLed)."""
+    while True:
+        time.sleep(0.5)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _worker_init() -> None:  # pragma: no cover - runs in worker processes
+    threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
+
+
+def task_identity(task_fn: TaskFn) -> str:
+    """A text identity of a task function (``module:qualname`` plus bound options)."""
+    args: tuple[Any, ...] = ()
+    kw: dict[str, Any] = {}
+    fn: Any = task_fn
+    while isinstance(fn, functools.partial):
+        args = fn.args + args
+        kw = {**fn.keywords, **kw}
+        fn = fn.func
+    name = f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
+    if args or kw:
+        name += "(" + ", ".join([repr(a) for a in args]
+                                + [f"{k}={v!r}" for k, v in sorted(kw.items())]) + ")"
+    return name
+
+
+# ----------------------------------------------------------------------------
+# Progress bar
+# ----------------------------------------------------------------------------
+
+class Progress:
+    """A one-line progress bar: tasks done / total, failures, rate, ETA.
+
+    Parameters
+    ----------
+    total : int
+        Number of tasks in the grid.
+    done : int
+        Tasks already finished before this run (resumed).
+    stream : file, default sys.stderr
+    enabled : bool, optional
+        Default: only when ``stream`` is a terminal.
+    """
+
+    def __init__(self, total: int, done: int = 0, *, stream: IO[str] | None = None,
+                 enabled: bool | None = None, min_interval: float = 0.2) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        if enabled is None:
+            enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.enabled = enabled
+        self.total, self.start_done, self.done, self.failed = total, done, done, 0
+        self.t0 = time.monotonic()
+        self._last = -1.0
+        self.min_interval = min_interval
+        self.draw(force=True)
+
+    def update(self, ok: bool) -> None:
+        """Count one finished task (``ok=False``: failed) and redraw."""
+        self.done += 1
+        self.failed += 0 if ok else 1
+        self.draw()
+
+    def line(self) -> str:
+        """The text of the bar."""
+        width = 24
+        frac = self.done / self.total if self.total else 1.0
+        fill = round(width * frac)
+        el = time.monotonic() - self.t0
+        ran = self.done - self.start_done
+        rate = ran / el if el > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
+        eta_s = "--:--" if eta != eta else _hms(eta)
+        fail = f", {self.failed} failed" if self.failed else ""
+        return (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} tasks{fail}"
+                f"  {rate:.2f} task/s  ETA {eta_s}")
+
+    def draw(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if not force and now - self._last < self.min_interval and self.done < self.total:
+            return
+        self._last = now
+        self.stream.write("\r" + self.line() + "\x1b[K")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Draw the final state and end the line."""
+        if self.enabled:
+            self.draw(force=True)
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _hms(s: float) -> str:
+    s = round(s)
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m:02d}:{sec:02d}"
+
+
+# ----------------------------------------------------------------------------
+# Runner
+# ----------------------------------------------------------------------------
+
+@dataclass
+class StudyRun:
+    """What :func:`run_study` did.
+
+    Attributes
+    ----------
+    folder : Path
+        Output folder.
+    n_tasks : int
+        Tasks in the grid.
+    n_skipped : int
+        Tasks already finished in the store (not run again).
+    n_ran, n_ok, n_failed : int
+        Tasks run now, and how many of them succeeded / failed.
+    n_failed_total : int
+        Tasks of the grid whose stored status is ``"failed"`` after this run.
+    elapsed : float
+        Wall time of this run, s.
+    outputs : dict of str to Path
+        Files written (``metrics``, ``summary``, ``report``, figures).
+    """
+
+    folder: Path
+    n_tasks: int
+    n_skipped: int = 0
+    n_ran: int = 0
+    n_ok: int = 0
+    n_failed: int = 0
+    n_failed_total: int = 0
+    elapsed: float = 0.0
+    outputs: dict[str, Path] = field(default_factory=dict)
+
+
+def default_workers() -> int:
+    """Number of cores available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _make_pool(workers: int, mp_context: str | None) -> ProcessPoolExecutor:
+    ctx = multiprocessing.get_context(mp_context) if mp_context else None
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+
+
+def _kill_pool(pool: Executor) -> None:
+    """Cancel pending work and terminate the worker processes of an owned pool."""
+    procs = list(getattr(pool, "_processes", {}).values() or [])
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except Exception:  # pragma: no cover - already gone
+            pass
+
+
+def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLike[str], *,
+              executor: Executor | None = None, workers: int | None = None,
+              task_fn: TaskFn | None = None, force: bool = False,
+              progress: bool | None = None, max_in_flight: int | None = None,
+              mp_context: str | None = None, write_outputs: bool = True) -> StudyRun:
+    """Run (or resume) a study and write its tables and report.
+
+    Parameters
+    ----------
+    study : Study, path or None
+        The study, a study TOML file, or ``None`` for the built-in demo study.
+    out : path-like
+        Output folder: ``study.sqlite`` (the store), ``metrics.csv``,
+        ``summary.csv``, ``report.md`` and ``figures/``.
+    executor : concurrent.futures.Executor, optional
+        Where tasks run, e.g. ``distributed.Client(addr).get_executor()``. Default:
+        a local :class:`~concurrent.futures.ProcessPoolExecutor` with ``workers``
+        processes, created and shut down here.
+    workers : int, optional
+        Size of the default pool (default: all cores). Ignored with ``executor``.
+    task_fn : callable, optional
+        ``task_fn(study, task) -> {metric: value}``; a top-level (picklable)
+        function. Default: the study's ``[task] function`` (the vehicle-bridge
+        simulation, :func:`vbi_backends.study.tasks.simulate_task`), with the
+        ``[task]`` options bound as keywords.
+    force : bool
+        Discard a store that holds a different study.
+    progress : bool, optional
+        Show the progress bar on stderr (default: only when stderr is a terminal).
+    max_in_flight : int, optional
+        Tasks submitted but not finished at any time (default: twice the
+        workers; with an external executor, 4).
+    mp_context : str, optional
+        Start method of the default pool (default: the platform's, ``"fork"`` on
+        Linux up to Python 3.13). With ``"spawn"``/``"forkserver"`` the calling
+        script needs the ``if __name__ == "__main__":`` guard and ``task_fn`` must
+        be importable. Workers never use the parent's database connection.
+    write_outputs : bool
+        Write ``metrics.csv``, ``summary.csv`` and the report at the end.
+
+    Returns
+    -------
+    StudyRun
+
+    Raises
+    ------
+    StudyError
+        Bad study, output folder holding a different study, bad ``workers``.
+    KeyboardInterrupt
+        Propagated after the pool is stopped; every finished task is committed.
+    """
+    if not isinstance(study, Study):
+        study = load_study(study)
+    if task_fn is None:
+        task_fn = study.task_function()
+        if study.task_options:
+            task_fn = functools.partial(task_fn, **study.task_options)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise StudyError(f"workers must be an integer >= 1; got {workers!r}")
+    if max_in_flight is not None and (not isinstance(max_in_flight, int) or max_in_flight < 1):
+        raise StudyError(f"max_in_flight must be an integer >= 1; got {max_in_flight!r}")
+    t_start = time.perf_counter()
+    folder = Path(out)
+    tasks = study.tasks()
+    store = StudyStore(folder, study, task_identity(task_fn), force=force)
+    run = StudyRun(folder=folder, n_tasks=len(tasks))
+    try:
+        done = store.done_keys()
+        pending = deque(t for t in tasks if t.key not in done)
+        run.n_skipped = len(tasks) - len(pending)
+        if pending:
+            _run_pending(store, study, task_fn, pending, run, executor=executor,
+                         workers=workers, progress=progress, max_in_flight=max_in_flight,
+                         mp_context=mp_context)
+        run.n_failed_total = store.status_counts(t.key for t in tasks)["failed"]
+        run.elapsed = time.perf_counter() - t_start
+        if write_outputs:
+            from .report import write_outputs as _write
+
+            run.outputs = _write(study, store, folder)
+    finally:
+        store.close()
+    run.elapsed = time.perf_counter() - t_start
+    return run
+
+
+def _run_pending(store: StudyStore, study: Study, task_fn: TaskFn, pending: deque[Task],
+                 run: StudyRun, *, executor: Executor | None, workers: int | None,
+                 progress: bool | None, max_in_flight: int | None,
+                 mp_context: str | None) -> None:
+    own = executor is None
+    n_workers = workers or default_workers()
+    if own:
+        n_workers = min(n_workers, len(pending))
+        executor = _make_pool(n_workers, mp_context)
+    assert executor is not None
+    window = max_in_flight or (2 * n_workers if own else 4)
+    bar = Progress(run.n_tasks, run.n_skipped, enabled=progress)
+    inflight: dict[Future[TaskOutcome], Task] = {}
+    isolate: deque[Task] = deque()   # suspects of a worker crash, re-run one at a time
+    isolated: set[str] = set()
+    crashes_in_a_row = 0             # isolated tasks that crashed, consecutively
+    try:
+        while pending or inflight or isolate:
+            broken: list[Task] = []
+            try:
+                if isolate:
+                    if not inflight:
+                        t = isolate[0]
+                        inflight[executor.submit(execute_task, task_fn, study, t)] = t
+                        isolate.popleft()
+                        isolated.add(t.key)
+                else:
+                    while pending and len(inflight) < window:
+                        t = pending[0]
+                        inflight[executor.submit(execute_task, task_fn, study, t)] = t
+                        pending.popleft()
+            except BrokenProcessPool:
+                # The pool broke after the last wait: the task stays queued; the tasks
+                # in flight report the breakage below.
+                if not inflight:
+                    if not own:
+                        raise StudyError("the executor's worker processes died "
+                                         "(BrokenProcessPool); finished tasks are saved, "
+                                         "rerun to resume") from None
+                    _kill_pool(executor)
+                    executor = _make_pool(n_workers, mp_context)
+                    continue
+            finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=lambda f: inflight[f]):
+                t = inflight.pop(fut)
+                try:
+                    outcome = fut.result()
+                except BrokenProcessPool:
+                    broken.append(t)
+                    continue
+                except Exception as exc:  # e.g. dask KilledWorker, unpicklable result
+                    outcome = TaskOutcome(t.key, "failed", {},
+                                          f"{type(exc).__name__}: {exc} (raised by the "
+                                          "executor, not by the task)")
+                store.record(t, outcome)
+                crashes_in_a_row = 0
+                run.n_ran += 1
+                run.n_ok += outcome.status == "ok"
+                run.n_failed += outcome.status != "ok"
+                bar.update(outcome.status == "ok")
+            if broken:
+                # The pool died (a worker process crashed): every task in flight failed
+                # with it. Tasks that were already isolated are the culprits; the others
+                # are re-run alone so that an innocent task is never blamed.
+                broken += list(inflight.values())
+                inflight.clear()
+                if not own:
+                    raise StudyError("the executor's worker processes died (BrokenProcessPool)"
+                                     "; finished tasks are saved, rerun to resume")
+                _kill_pool(executor)
+                executor = _make_pool(n_workers, mp_context)
+                for t in sorted(broken):
+                    if t.key in isolated:
+                        outcome = TaskOutcome(t.key, "failed", {},
+                                              "WorkerCrash: the worker process died while "
+                                              "running this task (BrokenProcessPool)")
+                        store.record(t, outcome)
+                        run.n_ran += 1
+                        run.n_failed += 1
+                        bar.update(False)
+                        crashes_in_a_row += 1
+                    else:
+                        isolate.append(t)
+                if crashes_in_a_row >= _MAX_CRASHES_IN_A_ROW:
+                    raise StudyError(
+                        f"{crashes_in_a_row} tasks in a row killed their worker process; "
+                        "the workers cannot run this study (see failures in the store). "
+                        "Finished tasks are saved; fix the problem and rerun to resume")
+    except BaseException:
+        if own:
+            _kill_pool(executor)
+        else:
+            for fut in inflight:
+                fut.cancel()
+        raise
+    finally:
+        bar.close()
+    if own:
+        executor.shutdown(wait=True)
