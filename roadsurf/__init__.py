@@ -23,6 +23,14 @@ from typing import Any
 __version__ = "0.1.0"
 
 # --- public API (each line owned by the module it imports) -------------------
+from .coherence import (
+    CoherenceFit,
+    coherence,
+    coherence_models,
+    cross_psd,
+    estimate_coherence,
+    fit_coherence,
+)
 from .isotropic import IsotropicSpectrum, isotropic_spectrum
 from .profiles import Profile, profile
 from .psd import (
@@ -40,6 +48,7 @@ from .psd import (
     psd_from_dict,
 )
 from .surface import Surface, surface, surface_at
+from .tracks import Tracks, tracks
 
 _LAZY_MODULES = ("io", "plot", "cli")
 
@@ -51,7 +60,9 @@ def __getattr__(name: str) -> Any:
 
 
 __all__ = [
-    "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "IsotropicSpectrum",
-    "Profile", "RoadPSD", "Surface", "TabulatedPSD", "TwoSlopePSD", "classify", "estimate_psd",
-    "iso_class", "isotropic_spectrum", "profile", "psd_from_dict", "surface", "surface_at",
+    "ISO8608", "ISO_BAND", "ISO_CLASSES", "ISO_N0", "Classification", "CoherenceFit",
+    "IsotropicSpectrum", "Profile", "RoadPSD", "Surface", "TabulatedPSD", "Tracks", "TwoSlopePSD",
+    "classify", "coherence", "coherence_models", "cross_psd", "estimate_coherence", "estimate_psd",
+    "fit_coherence", "iso_class", "isotropic_spectrum", "profile", "psd_from_dict", "surface",
+    "surface_at", "tracks",
 ]

@@ -1,0 +1,817 @@
+"""Cross-PSD and coherence between parallel lines of an isotropic road surface.
+
+Two parallel straight lines a lateral distance ``b`` (m) apart on a
+homogeneous isotropic surface with radial 2D spectrum ``S2r`` (m^4, see
+:mod:`roadsurf.isotropic`) have the real cross-PSD (one-sided, m^3)
+
+    S12(n, b) = 2 * integral_{-inf}^{inf} S2r(sqrt(n^2 + m^2)) cos(2 pi m b) dm
+
+and the coherence ``gamma(n, b) = S12 / Gd`` (real, NOT squared,
+``gamma(n, 0) = 1``).
+
+Semi-analytical route (used for band-limited spectra)
+-----------------------------------------------------
+Inserting the inverse Abel transform of ``S2r`` (including the edge
+singularity at ``n_max``) and swapping the integrals, the inner ``m``
+integral is ``(pi/2) J0(2 pi b sqrt(n'^2 - n^2))``; an integration by parts
+then removes every singularity:
+
+    S12(n, b) = Gd(n) - 2 pi b * integral_0^S Gd(sqrt(n^2 + s^2)) J1(2 pi b s) ds,
+    S = sqrt(n_max^2 - n^2)
+
+for ``n_min <= n <= n_max`` (only ``Gd`` itself, no derivative, no singular
+kernel). With ``s = n sinh t`` the integrand is
+``Gd(n cosh t) n cosh t J1(2 pi b n sinh t)``: smooth between the kinks of
+``Gd``. It is integrated by composite Gauss-Legendre (16 nodes per panel,
+panels at most half an oscillation of J1 and 0.5 wide in ``t``, split at the
+kinks); the error estimate is the difference with a 10-node rule on the same
+panels (the 16-node rule is far more accurate than that estimate).
+
+For ``n_max = inf`` and ``Gd`` a single power law above ``n`` the result is
+the exact Matern / Bessel-K coherence
+
+    gamma = 2**(1 - w/2) / Gamma(w/2) * x**(w/2) * K_{w/2}(x),  x = 2 pi n b.
+
+``method="quad"`` instead integrates the defining ``m`` integral with QUADPACK
+(``quad(weight="cos")``, QAWF on the infinite range); the tests use it as an
+independent reference.
+
+Closed-form models and fits
+---------------------------
+:func:`coherence_models` lists lmfit models of ``gamma(x)``, ``x = 2 pi n b``;
+:func:`fit_coherence` fits one to the semi-analytical coherence (or to a
+measured pair of profiles, :func:`estimate_coherence`) and returns a
+:class:`CoherenceFit`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import lmfit
+import numpy as np
+from scipy import integrate, signal, special
+
+from .isotropic import IsotropicSpectrum, isotropic_spectrum
+from .psd import RoadPSD
+
+__all__ = [
+    "CoherenceEstimate",
+    "CoherenceFit",
+    "coherence",
+    "coherence_models",
+    "cross_psd",
+    "estimate_coherence",
+    "fit_coherence",
+    "get_model",
+    "matern_coherence",
+]
+
+_GL16 = np.polynomial.legendre.leggauss(16)
+_GL10 = np.polynomial.legendre.leggauss(10)
+
+
+# ----------------------------------------------------------------------------
+# Semi-analytical cross-PSD
+# ----------------------------------------------------------------------------
+
+def matern_coherence(x: Any, w: float) -> np.ndarray:
+    """Exact coherence of an unbounded power law ``C n^-w`` on an isotropic surface.
+
+    ``gamma = 2**(1 - w/2) / Gamma(w/2) * x**(w/2) * K_{w/2}(x)``, ``x = 2 pi n |b|``;
+    ``gamma(0) = 1`` (limit). Valid for ``w > 0``.
+
+    Parameters
+    ----------
+    x : array_like
+        ``2 pi n b`` (dimensionless, >= 0).
+    w : float
+        Waviness.
+    """
+    x = np.abs(np.asarray(x, dtype=float))
+    nu = 0.5 * w
+    out = np.ones(x.shape)
+    pos = x > 0
+    if np.any(pos):
+        xp = x[pos]
+        # log form avoids overflow of x**nu and underflow of K for large x
+        with np.errstate(under="ignore"):
+            lk = np.log(special.kve(nu, xp)) - xp
+            out[pos] = np.exp((1.0 - nu) * math.log(2.0) - special.gammaln(nu)
+                              + nu * np.log(xp) + lk)
+    return out
+
+
+def _as_b(b: Any) -> np.ndarray:
+    a = np.asarray(b, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"b must be finite lateral separations (m); got {b!r}")
+    return a
+
+
+def _as_n(n: Any) -> np.ndarray:
+    a = np.asarray(n, dtype=float)
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError("n must contain finite spatial frequencies > 0 (cycles/m)")
+    return a
+
+
+def _closed_form_w(psd: RoadPSD) -> float | None:
+    pl = psd.power_law()
+    if pl is not None and math.isinf(psd.n_max):
+        return pl[1]
+    return None
+
+
+def _j1_route(iso: IsotropicSpectrum, n: float, b: np.ndarray,
+              full: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``S12(n, b)`` for one in-band ``n`` and many ``|b|`` (finite n_max)."""
+    psd = iso.psd
+    gd_n = float(psd(np.array([n]))[0])
+    t_top = math.acosh(max(iso.n_max / n, 1.0))
+    b = np.abs(b)
+    if t_top == 0.0 or b.size == 0:
+        return np.full(b.shape, gd_n), np.zeros(b.shape)
+    kinks = [math.acosh(a / n) for a in iso._a[1:] if a > n]
+    bounds = np.array([0.0, *sorted(kinks), t_top])
+    bmax = float(np.max(b)) if b.size else 0.0
+    edges = []
+    for ta, tb in itertools.pairwise(bounds):
+        phase = 2 * math.pi * bmax * n * (math.sinh(tb) - math.sinh(ta))
+        m = max(1, math.ceil(phase / math.pi), math.ceil((tb - ta) / 0.5))
+        edges.append(np.linspace(ta, tb, m + 1)[:-1])
+    edges = np.concatenate([*edges, [t_top]])
+    lo, hi = edges[:-1, None], edges[1:, None]
+
+    def rule(gl: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        x, w = gl
+        t = (0.5 * (lo + hi) + 0.5 * (hi - lo) * x).ravel()
+        wt = (0.5 * (hi - lo) * w).ravel()
+        ch = np.cosh(t)
+        g = psd(n * ch) * n * ch * wt                      # (nodes,)
+        arg = 2 * math.pi * np.multiply.outer(b, n * np.sinh(t))  # (nb, nodes)
+        return special.j1(arg) @ g
+
+    i16 = rule(_GL16)
+    s12 = gd_n - 2 * math.pi * b * i16
+    err = np.zeros(b.shape)
+    if full:
+        err = np.abs(2 * math.pi * b * (rule(_GL10) - i16))
+    return s12, err
+
+
+def _m_route(iso: IsotropicSpectrum, n: float, b: float) -> float:
+    """``4 int S2r(sqrt(n^2+m^2)) cos(2 pi m b) dm`` by QUADPACK (reference route).
+
+    QUADPACK's IntegrationWarnings (round-off limits near 1e-11) are silenced here:
+    the route's accuracy is measured in the tests against the closed forms.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", integrate.IntegrationWarning)
+        return _m_route_impl(iso, n, b)
+
+
+def _m_route_impl(iso: IsotropicSpectrum, n: float, b: float) -> float:
+    b = abs(b)
+    lo_m = math.sqrt(max(iso.n_min**2 - n * n, 0.0))
+
+    def f(m: float) -> float:
+        return float(iso(np.array([math.hypot(n, m)]))[0])
+
+    if math.isinf(iso.n_max):
+        if b == 0:
+            v, _ = integrate.quad(f, lo_m, np.inf, limit=500, epsabs=0.0, epsrel=1e-10)
+        else:
+            scale = abs(f(max(lo_m, 1e-300) + 0.0)) if lo_m > 0 else f(0.0)
+            v, _ = integrate.quad(f, lo_m, np.inf, weight="cos", wvar=2 * math.pi * b,
+                                  limlst=200, limit=500, epsabs=1e-13 * scale / max(n, 1e-300))
+        return 4.0 * v
+    big_m = math.sqrt(max(iso.n_max**2 - n * n, 0.0))
+    if big_m <= lo_m:
+        return 0.0
+    # m = lo + (M - lo) sin(theta)-type map removes the edge's 1/sqrt(M - m)
+    th0 = math.asin(lo_m / big_m)
+
+    def g(th: float) -> float:
+        m = big_m * math.sin(th)
+        return f(m) * math.cos(2 * math.pi * b * m) * big_m * math.cos(th)
+
+    pts = [math.asin(min(math.sqrt(max(a * a - n * n, 0.0)) / big_m, 1.0))
+           for a in iso._a[1:] if a > n]
+    v, _ = integrate.quad(g, th0, math.pi / 2, points=[p for p in pts if th0 < p] or None,
+                          limit=2000, epsabs=0.0, epsrel=1e-11)
+    return 4.0 * v
+
+
+def cross_psd(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto",
+              full_output: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Semi-analytical cross-PSD of two parallel lines ``b`` apart, m^3.
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        Spectrum of every line of the isotropic surface (see
+        :func:`roadsurf.isotropic_spectrum` for the band-limit treatment).
+    n : array_like
+        Spatial frequencies, cycles/m, > 0. Broadcast against ``b``.
+    b : array_like
+        Lateral separations, m (finite; the result is even in ``b``, so a signed
+        offset difference is accepted).
+    method : {"auto", "j1", "quad"}
+        ``"auto"``: the exact Matern form when ``n_max = inf`` and ``Gd`` is a
+        power law, otherwise the J1 route (module docstring).
+        ``"j1"``: the J1 route (finite ``n_max`` only). ``"quad"``: QUADPACK on
+        the defining integral (slow; reference).
+    full_output : bool
+        Also return an error estimate (m^3; zero for the closed form, the
+        16- vs 10-node difference for the J1 route, QUADPACK's for ``quad``
+        is not propagated and reported as NaN).
+
+    Returns
+    -------
+    S12 : ndarray, broadcast shape of ``n`` and ``b``
+        Cross-PSD, m^3; ``S12(n, 0) = Gd(n)``; 0 above ``n_max``. Below
+        ``n_min`` it is the cross-PSD of the surface's leakage (computed by
+        the ``quad`` route).
+    err : ndarray, same shape (only with ``full_output``)
+    """
+    if not isinstance(psd, RoadPSD):
+        raise ValueError(f"psd must be a roadsurf RoadPSD; got {type(psd).__name__}")
+    if method not in ("auto", "j1", "quad"):
+        raise ValueError(f"method must be one of 'auto', 'j1', 'quad'; got {method!r}")
+    nn, bb = np.broadcast_arrays(_as_n(n), _as_b(b))
+    out = np.zeros(nn.shape)
+    err = np.zeros(nn.shape)
+    w_cf = _closed_form_w(psd)
+    iso = isotropic_spectrum(psd)
+    use_cf = method == "auto" and w_cf is not None
+    if method == "j1" and math.isinf(psd.n_max):
+        raise ValueError("method='j1' needs a finite n_max; use 'auto' or 'quad'")
+    flat_n, flat_b = nn.ravel(), bb.ravel()
+    res, res_e = out.ravel(), err.ravel()
+    for nv in np.unique(flat_n):
+        sel = np.flatnonzero(flat_n == nv)
+        if nv > psd.n_max:
+            continue
+        gd = float(iso.line_psd(nv))
+        if use_cf and nv >= psd.n_min:
+            res[sel] = gd * matern_coherence(2 * math.pi * nv * np.abs(flat_b[sel]), w_cf)
+        elif method in ("auto", "j1") and nv >= psd.n_min:
+            s, e = _j1_route(iso, float(nv), flat_b[sel], full=full_output)
+            res[sel], res_e[sel] = s, e
+        else:
+            for i in sel:
+                res[i] = gd if flat_b[i] == 0 else _m_route(iso, float(nv), float(flat_b[i]))
+            res_e[sel] = np.nan
+    out = res.reshape(nn.shape)
+    if full_output:
+        return out, res_e.reshape(nn.shape)
+    return out
+
+
+def coherence(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto") -> np.ndarray:
+    """Coherence ``gamma(n, b) = S12(n, b) / Gd(n)`` of parallel lines (real, NOT squared).
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        Line spectrum of the isotropic surface.
+    n : array_like
+        Spatial frequencies, cycles/m (> 0), broadcast against ``b``.
+    b : array_like
+        Lateral separations, m (even in ``b``).
+    method : {"auto", "j1", "quad"}
+        See :func:`cross_psd`.
+
+    Returns
+    -------
+    ndarray, broadcast shape
+        ``gamma`` in ``[-1, 1]``; ``gamma(n, 0) = 1``. Below ``n_min`` it is the
+        coherence of the leakage (denominator :meth:`IsotropicSpectrum.line_psd`);
+        NaN above ``n_max`` (no power).
+
+    Examples
+    --------
+    >>> import roadsurf as rs
+    >>> psd = rs.ISO8608("C", n_min=0.0, n_max=float("inf"))
+    >>> round(float(rs.coherence(psd, 0.1, 1.83)), 3)  # x K1(x), x = 2 pi 0.1 1.83
+    0.541
+    """
+    s12 = cross_psd(psd, n, b, method=method)
+    nn = np.broadcast_to(_as_n(n), s12.shape)
+    iso = isotropic_spectrum(psd)
+    den = iso.line_psd(nn) if np.any(nn < psd.n_min) else psd(nn)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, s12 / np.where(den > 0, den, 1.0), np.nan)
+
+
+# ----------------------------------------------------------------------------
+# Closed-form coherence models (lmfit)
+# ----------------------------------------------------------------------------
+#
+# Every model is a function of the independent variables ``x = 2 pi n |b|`` and
+# ``r = n / n_max`` (``r = 0`` when the band is unbounded or unknown). The
+# x-only models ignore ``r``.
+
+def _f_bessel(x: np.ndarray, r: np.ndarray, w: float = 2.0) -> np.ndarray:
+    return matern_coherence(x, w)
+
+
+def _f_exp_power(x: np.ndarray, r: np.ndarray, a: float = 1.0, p: float = 1.0) -> np.ndarray:
+    return np.exp(-np.power(np.abs(x) / a, p))
+
+
+def _f_rational(x: np.ndarray, r: np.ndarray, a: float = 1.0, p: float = 2.0,
+                q: float = 1.0) -> np.ndarray:
+    return np.power(1.0 + np.power(np.abs(x) / a, p), -q)
+
+
+def _f_edge_matern(x: np.ndarray, r: np.ndarray, w: float = 2.0, c0: float = 1.0,
+                   c1: float = 1.0) -> np.ndarray:
+    x = np.abs(np.asarray(x, dtype=float))
+    r = np.clip(np.asarray(r, dtype=float), 0.0, 1.0)
+    x, r = np.broadcast_arrays(x, r)
+    out = matern_coherence(x, w)
+    on = (r > 0) & (x > 0)
+    if np.any(on):
+        xo, ro = x[on], r[on]
+        q = np.sqrt((1.0 - ro) * (1.0 + ro))
+        y = xo * q / ro              # 2 pi b sqrt(n_max^2 - n^2)
+        out = np.array(out, dtype=float)
+        out[on] += ro**w * (c0 * special.j0(y) + c1 * w * ro * q / xo * special.j1(y))
+    return out
+
+
+@dataclass(frozen=True)
+class _ModelSpec:
+    name: str
+    func: Callable[..., np.ndarray]
+    formula: str
+    source: str
+    hints: dict[str, dict[str, float]]
+    band_aware: bool
+    guess: Callable[[np.ndarray, np.ndarray, np.ndarray], dict[str, float]]
+
+
+def _x_at(gamma: np.ndarray, x: np.ndarray, level: float) -> float:
+    """First ``x`` where the data fall below ``level`` (guess helper)."""
+    order = np.argsort(x)
+    xs, gs = x[order], gamma[order]
+    below = np.flatnonzero(gs < level)
+    return float(xs[below[0]]) if below.size else float(xs[-1])
+
+
+def _guess_bessel(g: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, float]:
+    # match the x where gamma = 1/2 to the Matern curve's (x_half grows with w)
+    xh = _x_at(g, x, 0.5)
+    ws = np.linspace(0.6, 5.5, 50)
+    xs = np.array([_x_at(matern_coherence(np.geomspace(1e-3, 50, 400), w),
+                         np.geomspace(1e-3, 50, 400), 0.5) for w in ws])
+    return {"w": float(ws[np.argmin(np.abs(xs - xh))])}
+
+
+def _guess_exp(g: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, float]:
+    x1 = _x_at(g, x, math.exp(-1.0))
+    x2 = _x_at(g, x, math.exp(-0.25))   # (x2/a)^p = 1/4
+    p = math.log(4.0) / math.log(max(x1 / max(x2, 1e-9), 1.0001))
+    return {"a": max(x1, 1e-3), "p": float(np.clip(p, 0.3, 4.0))}
+
+
+def _guess_rational(g: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, float]:
+    return {"a": max(_x_at(g, x, 0.5), 1e-3), "p": 2.0, "q": 1.0}
+
+
+def _guess_edge(g: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, float]:
+    return {"w": _guess_bessel(g, x, r)["w"], "c0": 1.0, "c1": 1.0}
+
+
+_MODELS: dict[str, _ModelSpec] = {
+    "bessel": _ModelSpec(
+        "bessel", _f_bessel,
+        "gamma = 2**(1 - w/2) / Gamma(w/2) * x**(w/2) * K_{w/2}(x)",
+        "exact coherence of an unbounded power law Gd = C n^-w on an isotropic surface "
+        "(Matern form; e.g. Kamash & Robson 1978, Bogsjo 2008); this module, derived from the "
+        "Abel pair",
+        {"w": {"value": 2.0, "min": 0.2, "max": 8.0}}, False, _guess_bessel),
+    "exp-power": _ModelSpec(
+        "exp-power", _f_exp_power,
+        "gamma = exp(-(x/a)**p)",
+        "exponential-power (stretched exponential) form, widely used for wheel-track "
+        "coherence (e.g. Bogsjo 2008 discusses exponential fits)",
+        {"a": {"value": 1.0, "min": 1e-4, "max": 1e3},
+         "p": {"value": 1.0, "min": 0.1, "max": 6.0}}, False, _guess_exp),
+    "rational": _ModelSpec(
+        "rational", _f_rational,
+        "gamma = (1 + (x/a)**p)**(-q)",
+        "rational Ammon-type form (after D. Ammon, 'Problems in road surface modelling', "
+        "Vehicle System Dynamics 20 sup. 1, 1992)",
+        {"a": {"value": 1.0, "min": 1e-4, "max": 1e3},
+         "p": {"value": 2.0, "min": 0.1, "max": 8.0},
+         "q": {"value": 1.0, "min": 0.01, "max": 20.0}}, False, _guess_rational),
+    "edge-matern": _ModelSpec(
+        "edge-matern", _f_edge_matern,
+        "gamma = M_w(x) + r**w * (c0 J0(y) + c1 w r sqrt(1-r^2)/x J1(y)), "
+        "r = n/n_max, y = x sqrt(1-r^2)/r = 2 pi b sqrt(n_max^2 - n^2)",
+        "this project: two-term asymptotic expansion (in 1/(2 pi b n_max)) of the exact "
+        "band-limited correction to the Matern coherence; c0 = c1 = 1 in theory, fitted here",
+        {"w": {"value": 2.0, "min": 0.2, "max": 8.0},
+         "c0": {"value": 1.0, "min": -3.0, "max": 3.0},
+         "c1": {"value": 1.0, "min": -5.0, "max": 5.0}}, True, _guess_edge),
+}
+
+
+class _CoherenceModel(lmfit.Model):
+    """lmfit Model of ``gamma(x, r)`` with bounds and a data-driven ``guess``."""
+
+    def __init__(self, spec: _ModelSpec, **kwargs: Any) -> None:
+        super().__init__(spec.func, independent_vars=["x", "r"], name=spec.name, **kwargs)
+        self.spec = spec
+        for p, h in spec.hints.items():
+            self.set_param_hint(p, **h)
+
+    def guess(self, data: Any, x: Any = None, r: Any = None, **kws: Any) -> lmfit.Parameters:
+        """Starting values from the data (``x``: 2 pi n b; ``r``: n / n_max)."""
+        g = np.asarray(data, dtype=float).ravel()
+        xx = np.asarray(x, dtype=float).ravel()
+        rr = np.zeros_like(xx) if r is None else np.broadcast_to(r, np.shape(x)).ravel()
+        vals = self.spec.guess(g, xx, rr)
+        pars = self.make_params()
+        for k, v in vals.items():
+            h = self.spec.hints[k]
+            pars[k].set(value=float(np.clip(v, h["min"], h["max"])))
+        return lmfit.models.update_param_vals(pars, self.prefix, **kws)
+
+
+def coherence_models() -> dict[str, str]:
+    """Registered closed-form coherence models: ``{name: formula}``.
+
+    ``x = 2 pi n b``; band-aware models also use ``r = n / n_max``. See
+    :func:`get_model` for the lmfit model (bounds, guess, source).
+    """
+    return {k: v.formula for k, v in _MODELS.items()}
+
+
+def get_model(name: str) -> _CoherenceModel:
+    """The lmfit :class:`~lmfit.Model` of coherence model ``name``.
+
+    Its function signature is ``f(x, r, **params)``; ``model.spec.source``
+    cites where the form comes from.
+
+    Raises
+    ------
+    ValueError
+        Unknown name (the message lists the registered models).
+    """
+    if name not in _MODELS:
+        raise ValueError(f"model must be one of {', '.join(repr(k) for k in _MODELS)}; "
+                         f"got {name!r}")
+    return _CoherenceModel(_MODELS[name])
+
+
+# ----------------------------------------------------------------------------
+# Estimation from a measured pair of profiles
+# ----------------------------------------------------------------------------
+
+#: Welch overlap correction for a Hann window at 50 % overlap: the effective
+#: number of independent averages is ``n_segments / (1 + 2 c^2)``, c = 0.1667
+#: (the squared-window correlation at half a segment; Welch 1967, Harris 1978).
+_HANN50_C = 0.1667
+
+
+@dataclass(frozen=True, eq=False)
+class CoherenceEstimate:
+    """Welch estimate of the real coherence of two parallel profiles.
+
+    Attributes
+    ----------
+    n : ndarray, shape (k,)
+        Spatial frequencies, cycles/m (zero frequency dropped).
+    gamma : ndarray, shape (k,)
+        ``Re S12 / sqrt(S11 S22)`` (real, NOT squared).
+    sigma : ndarray, shape (k,)
+        Standard error of ``gamma``: ``(1 - gamma^2) / sqrt(2 K)`` (first-order
+        delta method for the real part of the coherency; Bendat & Piersol,
+        Random Data, ch. 9), with ``1 - gamma^2`` floored at 0.05 so that
+        near-unit estimates do not get infinite weight.
+    lower, upper : ndarray, shape (k,)
+        ``gamma -/+ z sigma`` for the requested confidence (normal quantile z).
+    n_averages : float
+        Effective number of independent Welch averages ``K``.
+    confidence : float
+        Two-sided confidence level of ``lower``/``upper``.
+    s11, s22, s12 : ndarray, shape (k,)
+        Auto-PSDs (m^3) and the real part of the cross-PSD (m^3).
+    """
+
+    n: np.ndarray
+    gamma: np.ndarray
+    sigma: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    n_averages: float
+    confidence: float
+    s11: np.ndarray
+    s22: np.ndarray
+    s12: np.ndarray
+
+
+def estimate_coherence(x: Any, z_left: Any, z_right: Any, *, nperseg: int | None = None,
+                       window: str = "hann", detrend: str | bool = "linear",
+                       confidence: float = 0.95) -> CoherenceEstimate:
+    """Welch estimate of the real coherence between two parallel profiles.
+
+    Parameters
+    ----------
+    x : array_like, shape (nx,)
+        Uniformly spaced longitudinal positions, m (shared by both profiles).
+    z_left, z_right : array_like, shape (nx,)
+        Heights of the two tracks, m.
+    nperseg : int, optional
+        Welch segment length (default: the largest power of two <= nx / 8,
+        so that K >= 15 averages).
+    window, detrend
+        Passed to :func:`scipy.signal.csd` / :func:`scipy.signal.welch`.
+    confidence : float, default 0.95
+        Level of the pointwise confidence band.
+
+    Returns
+    -------
+    CoherenceEstimate
+
+    Raises
+    ------
+    ValueError
+        Profiles of different lengths, non-uniform or non-increasing ``x``,
+        fewer than 16 samples, a bad ``nperseg`` or ``confidence``.
+    """
+    from .psd import _uniform_spacing
+
+    zl = np.asarray(z_left, dtype=float)
+    zr = np.asarray(z_right, dtype=float)
+    xa = np.asarray(x, dtype=float)
+    if zl.shape != zr.shape or zl.shape != xa.shape or zl.ndim != 1:
+        raise ValueError(
+            f"x, z_left and z_right must be 1-D with the same length (same spacing); got "
+            f"shapes {xa.shape}, {zl.shape}, {zr.shape}"
+        )
+    _, zl, dx = _uniform_spacing(xa, zl)
+    _, zr, _ = _uniform_spacing(xa, zr)
+    if not (0.0 < confidence < 1.0):
+        raise ValueError(f"confidence must be in (0, 1); got {confidence!r}")
+    if nperseg is None:
+        nperseg = 2 ** math.floor(math.log2(max(zl.size // 8, 8)))
+    elif not (isinstance(nperseg, (int, np.integer)) and 8 <= nperseg <= zl.size):
+        raise ValueError(f"nperseg must be an integer in [8, {zl.size}]; got {nperseg!r}")
+    kw = dict(fs=1.0 / dx, window=window, nperseg=int(nperseg), detrend=detrend)
+    n, s11 = signal.welch(zl, **kw)
+    _, s22 = signal.welch(zr, **kw)
+    _, s12 = signal.csd(zl, zr, **kw)
+    n, s11, s22, s12 = n[1:], s11[1:], s22[1:], s12.real[1:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = np.where((s11 > 0) & (s22 > 0), s12 / np.sqrt(s11 * s22), 0.0)
+    step = int(nperseg) // 2
+    n_seg = 1 + (zl.size - int(nperseg)) // step
+    k_eff = n_seg / (1.0 + 2.0 * _HANN50_C**2) if window == "hann" else float(n_seg)
+    sigma = np.maximum(1.0 - g**2, 0.05) / math.sqrt(2.0 * k_eff)
+    from scipy.stats import norm
+
+    z = float(norm.ppf(0.5 + 0.5 * confidence))
+    return CoherenceEstimate(n=n, gamma=g, sigma=sigma, lower=g - z * sigma, upper=g + z * sigma,
+                             n_averages=float(k_eff), confidence=float(confidence),
+                             s11=s11, s22=s22, s12=s12)
+
+
+# ----------------------------------------------------------------------------
+# Fits
+# ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class CoherenceFit:
+    """A closed-form coherence model fitted by least squares.
+
+    Call it, ``fit(n, b)``, for ``gamma`` at spatial frequencies ``n``
+    (cycles/m) and separations ``b`` (m), broadcasting.
+
+    Attributes
+    ----------
+    model : str
+        Registered model name (:func:`coherence_models`).
+    params : lmfit.Parameters
+        Fitted parameters with standard errors (``params[name].stderr``).
+    n_max : float
+        ``n_max`` (cycles/m) used for ``r = n / n_max`` by band-aware models
+        (``inf`` for measured roads: ``r = 0``).
+    n : ndarray, shape (k,)
+        Fit frequencies, cycles/m.
+    b : ndarray, shape (m,)
+        Fit separations, m.
+    target : ndarray, shape (m, k)
+        Coherence that was fitted (semi-analytical or estimated).
+    weights : ndarray, shape (m, k) or None
+        Least-squares weights (1/sigma for measured data).
+    max_error, rms_error : float
+        Max and RMS of ``|fit - target|`` over the fit grid (unweighted).
+    report : str
+        lmfit fit report.
+    source : dict
+        ``{"kind": "semi-analytical", "psd": {...}}`` or ``{"kind": "measured", ...}``.
+    """
+
+    model: str
+    params: lmfit.Parameters
+    n_max: float
+    n: np.ndarray
+    b: np.ndarray
+    target: np.ndarray
+    weights: np.ndarray | None
+    max_error: float
+    rms_error: float
+    report: str
+    source: dict[str, Any]
+
+    @property
+    def values(self) -> dict[str, float]:
+        """Best-fit parameter values ``{name: value}``."""
+        return {k: float(p.value) for k, p in self.params.items()}
+
+    @property
+    def stderr(self) -> dict[str, float | None]:
+        """Standard errors ``{name: stderr}`` (None where lmfit could not estimate one)."""
+        return {k: (None if p.stderr is None else float(p.stderr))
+                for k, p in self.params.items()}
+
+    def __call__(self, n: Any, b: Any) -> np.ndarray:
+        """``gamma(n, b)`` of the fitted model (broadcasting), dimensionless.
+
+        Parameters
+        ----------
+        n : array_like
+            Spatial frequency, cycles/m (> 0).
+        b : array_like
+            Separation, m (finite; even in ``b``).
+        """
+        nn, bb = np.broadcast_arrays(_as_n(n), _as_b(b))
+        x = 2 * math.pi * nn * np.abs(bb)
+        r = np.zeros_like(nn) if math.isinf(self.n_max) else nn / self.n_max
+        return np.asarray(_MODELS[self.model].func(x, r, **self.values), dtype=float)
+
+    def to_json(self) -> str:
+        """JSON text (model, parameters with stderr, fit data summary, source)."""
+        d = {"type": "CoherenceFit", "model": self.model, "params": self.values,
+             "stderr": self.stderr, "n_max": None if math.isinf(self.n_max) else self.n_max,
+             "max_error": self.max_error, "rms_error": self.rms_error,
+             "b": self.b.tolist(), "n": self.n.tolist(), "target": self.target.tolist(),
+             "weights": None if self.weights is None else self.weights.tolist(),
+             "formula": _MODELS[self.model].formula, "source": self.source,
+             "report": self.report}
+        return json.dumps(d, indent=1)
+
+    @classmethod
+    def from_json(cls, text: str | Path) -> CoherenceFit:
+        """Rebuild a fit from :meth:`to_json` output (a JSON string or a file path).
+
+        Raises
+        ------
+        ValueError
+            Not a CoherenceFit JSON document, or an unknown model.
+        """
+        s = str(text)
+        if not s.lstrip().startswith("{"):
+            p = Path(s)
+            if not p.is_file():
+                raise ValueError(f"text must be CoherenceFit JSON or a path to one; got {s!r}")
+            s = p.read_text()
+        try:
+            d = json.loads(s)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"text is not valid JSON: {exc}") from None
+        if not isinstance(d, dict) or d.get("type") != "CoherenceFit":
+            raise ValueError("text must be a CoherenceFit JSON document (type 'CoherenceFit')")
+        spec = get_model(d["model"])
+        pars = spec.make_params()
+        for k, v in d["params"].items():
+            if k not in pars:
+                raise ValueError(f"params: {k!r} is not a parameter of model {d['model']!r}")
+            pars[k].set(value=float(v))
+            err = d.get("stderr", {}).get(k)
+            pars[k].stderr = None if err is None else float(err)
+        w = d.get("weights")
+        return cls(model=d["model"], params=pars,
+                   n_max=math.inf if d.get("n_max") is None else float(d["n_max"]),
+                   n=np.asarray(d["n"], float), b=np.asarray(d["b"], float),
+                   target=np.asarray(d["target"], float),
+                   weights=None if w is None else np.asarray(w, float),
+                   max_error=float(d["max_error"]), rms_error=float(d["rms_error"]),
+                   report=str(d.get("report", "")), source=dict(d.get("source", {})))
+
+    def plot(self, ax: Any = None) -> Any:
+        """Fitted model vs target coherence, one curve per separation (matplotlib Axes)."""
+        from .plot import plot_coherence_fit
+
+        return plot_coherence_fit(self, ax=ax)
+
+    def __repr__(self) -> str:
+        vals = ", ".join(f"{k}={v:.5g}" for k, v in self.values.items())
+        return (f"CoherenceFit(model={self.model!r}, {vals}, max_error={self.max_error:.3g}, "
+                f"rms_error={self.rms_error:.3g})")
+
+
+def _check_separations(b: Any) -> np.ndarray:
+    try:
+        arr = np.atleast_1d(np.asarray(b, dtype=float)).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"b must be separations in m (numbers); got {b!r}") from None
+    if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"b must be finite positive separations (m); got {b!r}")
+    return arr
+
+
+def fit_coherence(psd: RoadPSD | None = None, b: Any = None, model: str = "edge-matern",
+                  n: Any = None, *, measured: tuple[Any, Any, Any] | None = None,
+                  n_max: float | None = None, nperseg: int | None = None) -> CoherenceFit:
+    """Least-squares fit of a closed-form coherence model.
+
+    Parameters
+    ----------
+    psd : RoadPSD, optional
+        Fit the semi-analytical isotropic coherence of this spectrum
+        (:func:`coherence`) over the band ``n`` and the separations ``b``.
+    b : float or array_like
+        Separation(s), m, finite and > 0. For ``measured`` data: the lateral
+        distance between the two profiles (one value).
+    model : str
+        A name from :func:`coherence_models` (default ``"edge-matern"``, the
+        most accurate for band-limited spectra).
+    n : array_like, optional
+        Fit frequencies, cycles/m. Default: 200 log-spaced values over the
+        band ``[n_min, n_max]`` (semi-analytical) or the Welch frequencies in
+        ``[2/segment, 0.8 Nyquist]`` (measured).
+    measured : (x, z_left, z_right), optional
+        Fit the Welch coherence of a measured pair instead
+        (:func:`estimate_coherence`), weighted by 1/sigma.
+    n_max : float, optional
+        Band limit used by band-aware models for ``r = n / n_max``; default
+        ``psd.n_max`` (semi-analytical) or ``inf`` (measured: ``r = 0``).
+    nperseg : int, optional
+        Welch segment length for ``measured``.
+
+    Returns
+    -------
+    CoherenceFit
+    """
+    spec_model = get_model(model)
+    if (psd is None) == (measured is None):
+        raise ValueError("give exactly one of psd (semi-analytical fit) or measured=(x, zl, zr)")
+    bs = _check_separations(b)
+    if psd is not None:
+        if not isinstance(psd, RoadPSD):
+            raise ValueError(f"psd must be a roadsurf RoadPSD; got {type(psd).__name__}")
+        if not psd.bounded and n is None:
+            raise ValueError(f"psd: give n for an unbounded band {psd.band}")
+        nf = (np.geomspace(psd.n_min, psd.n_max, 200) if n is None
+              else np.atleast_1d(_as_n(n)).ravel())
+        if np.any(nf < psd.n_min) or np.any(nf > psd.n_max):
+            raise ValueError(f"n must lie inside the band [{psd.n_min}, {psd.n_max}] cycles/m")
+        target = coherence(psd, nf[None, :], bs[:, None])
+        weights = None
+        nmx = psd.n_max if n_max is None else float(n_max)
+        source: dict[str, Any] = {"kind": "semi-analytical", "psd": psd.to_dict()}
+    else:
+        if bs.size != 1:
+            raise ValueError(f"b must be ONE separation (m) for a measured pair; got {b!r}")
+        if not (isinstance(measured, (tuple, list)) and len(measured) == 3):
+            raise ValueError("measured must be a tuple (x, z_left, z_right)")
+        est = estimate_coherence(*measured, nperseg=nperseg)
+        xa = np.asarray(measured[0], dtype=float)
+        dx = (xa[-1] - xa[0]) / (xa.size - 1)
+        lo, hi = 2.0 * est.n[0], 0.8 * 0.5 / dx
+        sel = (est.n >= lo) & (est.n <= hi)
+        if n is not None:
+            nn = np.atleast_1d(_as_n(n)).ravel()
+            sel = sel & (est.n >= nn.min()) & (est.n <= nn.max())
+        if np.count_nonzero(sel) < 5:
+            raise ValueError("measured: fewer than 5 resolved frequencies to fit; use a longer "
+                             "pair or a smaller nperseg")
+        nf = est.n[sel]
+        target = est.gamma[sel][None, :]
+        weights = (1.0 / est.sigma[sel])[None, :]
+        nmx = math.inf if n_max is None else float(n_max)
+        source = {"kind": "measured", "n_averages": est.n_averages, "nx": int(xa.size),
+                  "dx_m": float(dx)}
+    x = 2 * math.pi * nf[None, :] * bs[:, None]
+    r = np.zeros_like(x) if math.isinf(nmx) else np.broadcast_to(nf[None, :] / nmx, x.shape)
+    pars = spec_model.guess(target, x=x, r=r)
+    res = spec_model.fit(target.ravel(), pars, x=x.ravel(), r=np.asarray(r).ravel(),
+                         weights=None if weights is None else weights.ravel())
+    resid = res.best_fit.reshape(target.shape) - target
+    return CoherenceFit(model=model, params=res.params, n_max=nmx, n=nf, b=bs, target=target,
+                        weights=weights, max_error=float(np.max(np.abs(resid))),
+                        rms_error=float(np.sqrt(np.mean(resid**2))), report=res.fit_report(),
+                        source=source)

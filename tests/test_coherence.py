@@ -1,0 +1,226 @@
+"""Semi-analytical cross-PSD / coherence, closed-form models and fits."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import special
+
+import roadsurf as rs
+from roadsurf.coherence import (
+    CoherenceFit,
+    _m_route,
+    coherence,
+    coherence_models,
+    cross_psd,
+    estimate_coherence,
+    fit_coherence,
+    get_model,
+    matern_coherence,
+)
+from roadsurf.isotropic import isotropic_spectrum
+
+UNBOUNDED = dict(n_min=0.0, n_max=math.inf)
+
+
+def test_design_reference_value():
+    # DESIGN.md: w = 2, b = 1.83 m, n = 0.1 -> x K1(x) = 0.541
+    x = 2 * math.pi * 0.1 * 1.83
+    assert x * special.k1(x) == pytest.approx(0.5409, abs=1e-4)
+    psd = rs.ISO8608("C", **UNBOUNDED)
+    assert coherence(psd, 0.1, 1.83) == pytest.approx(x * special.k1(x), rel=1e-12)
+    assert round(float(coherence(psd, 0.1, 1.83)), 3) == 0.541
+
+
+@pytest.mark.parametrize("w", [1.5, 2.0, 2.5, 3.5])
+def test_numerical_route_matches_bessel_k(w):
+    """QUADPACK on the defining m-integral of S2r vs the closed-form Matern coherence."""
+    psd = rs.ISO8608(gd0=256e-6, w=w, **UNBOUNDED)
+    n = np.array([0.02, 0.1, 0.4, 1.5])
+    for b in (0.5, 1.83, 3.0):
+        num = coherence(psd, n, b, method="quad")
+        nu = w / 2
+        x = 2 * math.pi * n * b
+        exact = 2 ** (1 - nu) / special.gamma(nu) * x**nu * special.kv(nu, x)
+        # brief: 1e-6; QAWF with epsabs 1e-13 of the scale reaches ~1e-12
+        np.testing.assert_allclose(num, exact, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(coherence(psd, n, b), exact, rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("psd", [rs.ISO8608("C"), rs.TwoSlopePSD(road_class="B"),
+                                 rs.TabulatedPSD([0.01, 0.1, 1.0, 3.0],
+                                                 [2e-2, 2e-4, 3e-6, 2e-7])],
+                         ids=["iso", "two-slope", "tabulated"])
+def test_j1_route_matches_direct_integral(psd):
+    """Band-limited: J1 route (GL) vs QUADPACK on 4 int S2r(sqrt(n^2+m^2)) cos(2 pi m b) dm."""
+    iso = isotropic_spectrum(psd)
+    n = np.array([psd.n_min, 0.03, 0.0999, 0.1001, 0.5, 2.0, 0.999 * psd.n_max])
+    for b in (0.5, 1.83, 3.0):
+        s12, err = cross_psd(psd, n, b, full_output=True)
+        ref = np.array([_m_route(iso, v, b) for v in n])
+        # both routes accurate to ~1e-11 of Gd (different singularity handling)
+        np.testing.assert_allclose(s12, ref, rtol=0, atol=1e-9 * psd(n).max())
+        assert np.all(err <= 1e-8 * psd(n))
+
+
+def test_limits_and_symmetry():
+    psd = rs.ISO8608("C")
+    n = np.geomspace(psd.n_min, psd.n_max, 40)
+    np.testing.assert_array_equal(coherence(psd, n, 0.0), np.ones_like(n))
+    b = np.array([0.3, 1.0, 2.5])
+    g = coherence(psd, n[:, None], b)
+    np.testing.assert_array_equal(g, coherence(psd, n[:, None], -b))
+    assert np.all(np.abs(g) <= 1.0)
+    # gamma -> 0 as x grows: the Matern part vanishes and the band-edge part is bounded
+    # by (n / n_max)^w (1 + 1/(2 pi b n_max)) (two-term asymptotics, see the docs)
+    nn = np.array([0.05, 0.2, 0.5])
+    gb = coherence(psd, nn, 60.0)
+    assert np.all(np.abs(gb) < 1.1 * (nn / psd.n_max) ** 2 + 1e-6)
+    unb = rs.ISO8608("C", **UNBOUNDED)
+    assert abs(coherence(unb, 1.0, 10.0)) < 1e-20
+    # decreasing in b at fixed mid-band n (Matern part dominates there)
+    gm = coherence(psd, 0.1, np.linspace(0.0, 3.0, 31))
+    assert np.all(np.diff(gm) < 0)
+    # n = n_max: only the wave vector along the line remains -> gamma = 1
+    assert coherence(psd, psd.n_max, 2.0) == pytest.approx(1.0, abs=1e-12)
+    assert np.isnan(coherence(psd, 3.0, 1.0))
+
+
+def test_coherence_is_scale_free_in_gd0():
+    n = np.geomspace(0.011, 2.83, 25)
+    ga = coherence(rs.ISO8608("A"), n, 1.83)
+    gh = coherence(rs.ISO8608("H"), n, 1.83)
+    np.testing.assert_allclose(ga, gh, rtol=0, atol=1e-13)
+
+
+def test_models_registry():
+    names = coherence_models()
+    assert set(names) >= {"bessel", "exp-power", "rational", "edge-matern"}
+    for name in names:
+        m = get_model(name)
+        assert m.spec.source and m.spec.formula == names[name]
+        pars = m.make_params()
+        assert all(np.isfinite(p.min) and np.isfinite(p.max) for p in pars.values())
+        assert len(pars) <= 4
+    with pytest.raises(ValueError, match="model must be one of"):
+        get_model("gauss")
+
+
+@pytest.mark.parametrize("name, true", [
+    ("bessel", {"w": 2.37}),
+    ("exp-power", {"a": 1.7, "p": 1.35}),
+    ("rational", {"a": 3.1, "p": 1.6, "q": 2.4}),
+    ("edge-matern", {"w": 2.2, "c0": 0.9, "c1": 1.2}),
+])
+def test_fit_recovers_parameters(name, true):
+    """Synthetic, noise-free data from each model: the fit recovers the digits."""
+    m = get_model(name)
+    n = np.geomspace(0.011, 2.83, 120)
+    b = np.array([0.5, 1.0, 2.0, 3.0])
+    x = 2 * math.pi * n[None, :] * b[:, None]
+    r = np.broadcast_to(n[None, :] / 2.83, x.shape)
+    data = m.func(x, r, **true)
+    pars = m.guess(data, x=x, r=r)
+    res = m.fit(data.ravel(), pars, x=x.ravel(), r=np.asarray(r).ravel())
+    for k, v in true.items():
+        # noise-free least squares: converged to the optimiser's tolerance (~1e-8)
+        assert res.params[k].value == pytest.approx(v, rel=1e-6), k
+
+
+def test_fit_iso_classes_edge_matern_within_target():
+    b = np.linspace(0.5, 3.0, 6)
+    fits = {c: fit_coherence(rs.ISO8608(c), b) for c in "ACEH"}
+    for c, f in fits.items():
+        # issue's target: max abs error <= 0.01 with <= 4 parameters, b in [0.5, 3]
+        assert f.max_error <= 0.01, (c, f)
+        assert f.model == "edge-matern" and len(f.params) <= 4
+        # evaluated densely, also between the fitted separations
+        n = np.geomspace(0.011, 2.83, 300)[None, :]
+        bd = np.linspace(0.5, 3.0, 26)[:, None]
+        assert np.max(np.abs(f(n, bd) - coherence(rs.ISO8608(c), n, bd))) <= 0.01
+    # the coherence is scale free: every class gives the same parameters
+    for c in "CEH":
+        for k, v in fits["A"].values.items():
+            assert fits[c].values[k] == pytest.approx(v, rel=1e-6)
+    assert fits["C"].params["w"].stderr is not None
+    assert "[[Fit Statistics]]" in fits["C"].report
+
+
+def test_x_only_models_cannot_follow_the_band_edge():
+    """Honest check of the docs' statement: x-only forms miss the rise to 1 at n_max."""
+    psd = rs.ISO8608("C")
+    f = fit_coherence(psd, [0.5, 1.5, 3.0], model="bessel")
+    assert f.max_error > 0.5                       # at n = n_max gamma = 1, M_w(x) ~ 0
+    inner = f.n <= psd.n_max / 2
+    err_inner = np.max(np.abs(f(f.n[inner][None, :], f.b[:, None]) - f.target[:, inner]))
+    assert 0.01 < err_inner < 0.15
+
+
+def test_json_round_trip(tmp_path):
+    f = fit_coherence(rs.ISO8608("C"), [1.0, 1.83, 2.5], model="rational")
+    text = f.to_json()
+    g = CoherenceFit.from_json(text)
+    n = np.geomspace(0.011, 2.83, 50)
+    np.testing.assert_array_equal(g(n, 1.83), f(n, 1.83))
+    assert g.values == f.values and g.stderr == f.stderr and g.max_error == f.max_error
+    assert g.n_max == f.n_max and g.source == f.source
+    p = tmp_path / "fit.json"
+    p.write_text(text)
+    assert CoherenceFit.from_json(p).values == f.values
+    with pytest.raises(ValueError, match="CoherenceFit"):
+        CoherenceFit.from_json(json.dumps({"type": "other"}))
+    with pytest.raises(ValueError, match="model must be one of"):
+        CoherenceFit.from_json(text.replace('"rational"', '"nope"', 1))
+
+
+def test_measured_fit_recovers_exp_power():
+    """Tracks generated with a known exp-power coherence; measured fit recovers a, p."""
+    a, p = 1.6, 1.3
+    psd = rs.ISO8608("C")
+    t = rs.tracks(psd, [-0.9, 0.9], length=20000.0, dx=0.1,
+                  coherence=lambda n, b: np.exp(-((2 * np.pi * n * b / a) ** p)),
+                  seed=7, amplitudes="rayleigh")
+    f = fit_coherence(b=1.8, model="exp-power", measured=(t.x, t.z[0], t.z[1]), nperseg=1024)
+    assert f.source["kind"] == "measured" and f.weights is not None
+    for k, v in (("a", a), ("p", p)):
+        # 4 standard errors (from the 1/sigma weights) + 3 % for the Welch window
+        # smoothing of gamma * Gd over ~2/(nperseg dx) = 0.02 cycles/m
+        tol = 4 * f.params[k].stderr + 0.03 * v
+        assert abs(f.values[k] - v) < tol, (k, f.values[k], tol)
+
+
+def test_estimate_coherence_checks():
+    x = np.arange(1000) * 0.1
+    z = np.sin(x)
+    with pytest.raises(ValueError, match="same length"):
+        estimate_coherence(x, z, z[:-1])
+    with pytest.raises(ValueError, match="uniformly spaced"):
+        estimate_coherence(x**1.01, z, z)
+    e = estimate_coherence(x, z, z)
+    assert np.allclose(e.gamma[e.s11 > 1e-12 * e.s11.max()], 1.0)
+
+
+def test_bad_input():
+    psd = rs.ISO8608("C")
+    with pytest.raises(ValueError, match="b must be finite"):
+        coherence(psd, 0.1, np.nan)
+    with pytest.raises(ValueError, match="n must"):
+        coherence(psd, -0.1, 1.0)
+    with pytest.raises(ValueError, match="b must be finite positive"):
+        fit_coherence(psd, [-1.0, 2.0])
+    with pytest.raises(ValueError, match="b must be finite positive"):
+        fit_coherence(psd, [np.inf])
+    with pytest.raises(ValueError, match="model must be one of"):
+        fit_coherence(psd, [1.0], model="nope")
+    with pytest.raises(ValueError, match="exactly one"):
+        fit_coherence(b=[1.0])
+    with pytest.raises(ValueError, match="psd must"):
+        cross_psd("C", 0.1, 1.0)
+    with pytest.raises(ValueError, match="method"):
+        cross_psd(psd, 0.1, 1.0, method="fast")
+    with pytest.raises(ValueError, match="ONE separation"):
+        x = np.arange(4096) * 0.1
+        fit_coherence(b=[1.0, 2.0], measured=(x, np.sin(x), np.cos(x)))
