@@ -11,7 +11,7 @@ ensemble variance equals ``psd.variance()`` and whose ensemble PSD equals
 ``method="harmonic"``
     A superposition of cosines with random phases whose frequencies are
     jittered uniformly inside log-spaced bins over ``[n_min, n_max]``; not
-    periodic, O(N x M).
+    periodic, O(N x M) (a BLAS matrix product).
 
 Both use EXACT bin variances: bin ``k`` carries ``psd.variance(lo_k, hi_k)``
 (the integral of ``Gd`` over the bin, closed form for the piecewise power
@@ -54,6 +54,7 @@ __all__ = [
     "check_sampling",
     "fft_grid",
     "fft_synthesize",
+    "harmonic_bins",
     "harmonic_synthesize",
     "profile",
     "spectral_noise",
@@ -65,8 +66,8 @@ FFT_PAD_CYCLES = 8
 METHODS = ("fft", "harmonic")
 #: Amplitude models accepted by :func:`profile` and :func:`spectral_noise`.
 AMPLITUDES = ("deterministic", "rayleigh")
-#: Default number of log-spaced harmonics of ``method="harmonic"``.
-DEFAULT_HARMONICS = 1024
+#: Log-spaced harmonics per octave of ``method="harmonic"`` (see :func:`harmonic_bins`).
+HARMONICS_PER_OCTAVE = 128
 
 
 # ----------------------------------------------------------------------------
@@ -363,7 +364,15 @@ def fft_synthesize(grid: FFTGrid, coefficients: np.ndarray) -> np.ndarray:
 
 def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarray,
                         chunk: int = 4_000_000) -> np.ndarray:
-    """``z(x) = sum_k Re(c_k exp(2j pi f_k x))`` by direct summation, vectorised in chunks.
+    """``z(x) = sum_k Re(c_k exp(2j pi f_k x))`` by direct summation.
+
+    For uniformly spaced ``x`` (every generated profile) the sum is evaluated
+    as a complex matrix product: with blocks of ``B ~ sqrt(nx)`` samples,
+    ``exp(2j pi f (x_s + j dx)) = exp(2j pi f x_s) exp(2j pi f j dx)``, so
+    ``z[block s, j] = Re(P @ E)`` with ``P[s, k] = c_k exp(2j pi f_k x_s)``
+    and ``E[k, j] = exp(2j pi f_k j dx)`` (BLAS speed, ``(nx/B + B) m``
+    complex exponentials instead of ``nx m`` cosines; same rounding level).
+    Other ``x`` are summed in chunks of ``cos`` evaluations.
 
     Parameters
     ----------
@@ -374,19 +383,41 @@ def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarr
     coefficients : ndarray of complex, shape (m,)
         Complex amplitudes, m.
     chunk : int
-        Maximum number of ``cos`` evaluations held in memory at once.
+        Maximum number of complex values held per intermediate array.
 
     Returns
     -------
     ndarray, shape (nx,)
     """
     x = np.asarray(x, dtype=float)
-    amp = np.abs(coefficients)
-    ph = np.angle(coefficients)
+    c = np.asarray(coefficients, dtype=complex)
     w = 2.0 * np.pi * np.asarray(freqs, dtype=float)
-    out = np.empty(x.size)
-    rows = max(1, chunk // max(w.size, 1))
-    for s in range(0, x.size, rows):
+    nx = x.size
+    if nx == 0 or w.size == 0:
+        return np.zeros(nx)
+    d = np.diff(x)
+    dx = float((x[-1] - x[0]) / (nx - 1)) if nx > 1 else 0.0
+    if nx > 1 and np.all(np.abs(d - dx) <= 1e-9 * abs(dx)):
+        b = max(1, math.isqrt(nx))
+        nb = -(-nx // b)
+        arg = np.multiply.outer(w, np.arange(b) * dx)  # (m, b)
+        e_re, e_im = np.cos(arg), np.sin(arg)
+        del arg
+        out = np.empty(nb * b)
+        rows = max(1, chunk // w.size)
+        for s in range(0, nb, rows):
+            xs = x[0] + np.arange(s, min(s + rows, nb)) * (b * dx)
+            ph = np.multiply.outer(xs, w)  # (rows, m)
+            cs, sn = np.cos(ph), np.sin(ph)
+            p_re = cs * c.real - sn * c.imag  # c * exp(i w x_s), real and imaginary parts
+            p_im = sn * c.real + cs * c.imag
+            # Re(P @ E) with two real GEMMs (much faster than a complex matmul)
+            out[s * b:(s + p_re.shape[0]) * b] = (p_re @ e_re - p_im @ e_im).ravel()
+        return out[:nx]
+    amp, ph = np.abs(c), np.angle(c)
+    out = np.empty(nx)
+    rows = max(1, chunk // w.size)
+    for s in range(0, nx, rows):
         arg = np.multiply.outer(x[s:s + rows], w)
         arg += ph
         np.cos(arg, out=arg)
@@ -394,9 +425,40 @@ def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarr
     return out
 
 
-def harmonic_bins(psd: RoadPSD, n_harmonics: int) -> np.ndarray:
-    """Log-spaced bin edges over ``[n_min, n_max]``, shape (n_harmonics + 1,), cycles/m."""
-    return np.geomspace(psd.n_min, psd.n_max, n_harmonics + 1)
+def harmonic_bins(psd: RoadPSD, length: float, n_harmonics: int | None = None) -> np.ndarray:
+    """Bin edges of ``method="harmonic"`` over ``[n_min, n_max]``, cycles/m.
+
+    Default (``n_harmonics=None``), "log, then linear": bins of constant
+    relative width ``2**(1/HARMONICS_PER_OCTAVE) - 1`` (0.54 %) from ``n_min``
+    up to the frequency where that width reaches ``dn = 1 / (length + 8 /
+    n_min)`` (the resolution of the FFT method's grid for the same profile),
+    then bins of constant width ``dn`` up to ``n_max``. Reasons: log bins
+    resolve the low end, where a ``w = 2`` road carries its variance, with few
+    harmonics (a linear grid fine enough there would need ~``n_max/n_min``
+    times more); the linear cap keeps at least one harmonic per ``1/length``
+    at short wavelengths, so a single realisation is not a sparse line
+    spectrum (few-tone beats) and its PSD estimates scatter like those of the
+    FFT method. About 3 500 harmonics for a 400 m ISO profile.
+
+    With ``n_harmonics`` given: ``n_harmonics`` purely log-spaced bins.
+
+    Returns
+    -------
+    ndarray, shape (m + 1,)
+    """
+    lo, hi = psd.band
+    if n_harmonics is not None:
+        return np.geomspace(lo, hi, int(n_harmonics) + 1)
+    r = 2.0 ** (1.0 / HARMONICS_PER_OCTAVE)
+    dn = 1.0 / (length + FFT_PAD_CYCLES / lo)
+    n_star = min(max(dn / (r - 1.0), lo), hi)
+    n_log = max(math.ceil(math.log(n_star / lo) / math.log(r)), 0)
+    log_edges = lo * r ** np.arange(n_log + 1)
+    top = log_edges[-1]
+    if top >= hi:
+        return np.append(log_edges[log_edges < hi], hi)
+    n_lin = max(math.ceil((hi - top) / dn), 1)
+    return np.concatenate([log_edges, np.linspace(top, hi, n_lin + 1)[1:]])
 
 
 # ----------------------------------------------------------------------------
@@ -561,8 +623,9 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
         reproduced.
     method : {"fft", "harmonic"}
         ``"fft"``: spectral synthesis on a padded FFT period (:func:`fft_grid`).
-        ``"harmonic"``: ``n_harmonics`` cosines, one per log-spaced bin of
-        ``[n_min, n_max]``, frequency uniform within its bin (not periodic).
+        ``"harmonic"``: cosines, one per bin of ``[n_min, n_max]`` (log-spaced,
+        then linear at the FFT grid's resolution: :func:`harmonic_bins`), each
+        frequency uniform within its bin (not periodic).
     amplitudes : {"deterministic", "rayleigh"}
         ``"deterministic"``: each bin's amplitude is ``sqrt(2 var_k)`` and only
         the phase is random (the classic random-phase method; a realisation's
@@ -570,9 +633,10 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
         i.e. a Gaussian process (amplitudes Rayleigh-distributed). Both have
         the same ensemble variance and PSD.
     n_harmonics : int, optional
-        Number of harmonics of ``method="harmonic"`` (default 1024, i.e. bins
-        0.54 % wide over the ISO band: the ensemble PSD, which is the
-        bin-averaged ``Gd``, matches a ``w = 2`` law within 0.5 %).
+        ``method="harmonic"`` only: use this many purely log-spaced bins
+        instead of the default log-then-linear bins. The ensemble PSD is the
+        bin-averaged ``Gd`` (uniform jitter), within ``w/2`` times the relative
+        bin width of ``Gd`` (0.5 % for the default 0.54 % log bins).
 
     Returns
     -------
@@ -585,9 +649,9 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
     Draw order (a contract, see :func:`spectral_noise`): ``rng =
     as_generator(seed)``; ``fft``: ``xi = spectral_noise(rng, grid.nf,
     amplitudes)``, ``z = fft_synthesize(grid, grid.amplitude * xi)``.
-    ``harmonic``: ``xi = spectral_noise(rng, n_harmonics, amplitudes)`` then
-    ``u = rng.random(n_harmonics)`` (the jitter: frequency ``lo_k + u_k
-    (hi_k - lo_k)``).
+    ``harmonic``: with ``m`` bins (:func:`harmonic_bins`), ``xi =
+    spectral_noise(rng, m, amplitudes)`` then ``u = rng.random(m)`` (the
+    jitter: frequency ``lo_k + u_k (hi_k - lo_k)``).
 
     Examples
     --------
@@ -599,13 +663,11 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
     check_in("method", method, METHODS)
     check_in("amplitudes", amplitudes, AMPLITUDES)
     length, dx, nx = check_sampling(psd, length, dx)
-    if method == "harmonic":
-        if n_harmonics is None:
-            n_harmonics = DEFAULT_HARMONICS
+    if method == "harmonic" and n_harmonics is not None:
         if not (isinstance(n_harmonics, (int, np.integer)) and not isinstance(n_harmonics, bool)
                 and n_harmonics >= 1):
             raise ValueError(f"n_harmonics must be an integer >= 1; got {n_harmonics!r}")
-    elif n_harmonics is not None:
+    elif method != "harmonic" and n_harmonics is not None:
         raise ValueError(
             f"n_harmonics applies to method='harmonic' only; got n_harmonics={n_harmonics!r} "
             f"with method={method!r}"
@@ -617,8 +679,8 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
         xi = spectral_noise(rng, grid.nf, amplitudes)
         z = fft_synthesize(grid, grid.amplitude * xi)
     else:
-        m = int(n_harmonics)
-        edges = harmonic_bins(psd, m)
+        edges = harmonic_bins(psd, (nx - 1) * dx, n_harmonics)
+        m = edges.size - 1
         var = bin_variances(psd, edges)
         xi = spectral_noise(rng, m, amplitudes)
         u = rng.random(m)
@@ -626,7 +688,7 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
         z = harmonic_synthesize(x, freqs, np.sqrt(2.0 * var) * xi)
     meta: dict[str, Any] = {}
     if method == "harmonic":
-        meta["n_harmonics"] = int(n_harmonics)
+        meta["n_harmonics"] = int(m)
     return Profile(x=x, z=z, psd=psd, method=method, amplitudes=amplitudes, seed=rec,
                    meta=meta)
 

@@ -46,7 +46,8 @@ def register(parser: argparse.ArgumentParser) -> None:
     s.add_argument("--amplitudes", default="deterministic", choices=AMPLITUDES,
                    help="amplitude model (default deterministic: random phases only)")
     s.add_argument("--harmonics", type=int, default=None,
-                   help="number of harmonics for --method harmonic (default 1024)")
+                   help="--method harmonic: use this many log-spaced harmonics "
+                        "(default: log-then-linear bins, see docs/profiles.md)")
     o = parser.add_argument_group("output")
     o.add_argument("-o", "--output", type=Path, default=None,
                    help=f"profile file ({', '.join(FORMATS)})")
