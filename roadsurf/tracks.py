@@ -481,7 +481,9 @@ def tracks(psd: RoadPSD, offsets: Any, length: float, dx: float,
                 b = float(abs(y[i] - y[j]))
                 if b not in cache:
                     if kind == "isotropic":
-                        cache[b] = _iso_on_bins(psd, grid.n, b)
+                        # the edge bins straddle n_min / n_max: their variance is the
+                        # in-band part, so evaluate the coherence inside the band
+                        cache[b] = _iso_on_bins(psd, np.clip(grid.n, psd.n_min, psd.n_max), b)
                     else:
                         cache[b] = _callable_on_bins(coherence, grid.n, b)  # type: ignore[arg-type]
                 r[:, i, j] = r[:, j, i] = cache[b]

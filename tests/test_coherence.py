@@ -19,7 +19,6 @@ from roadsurf.coherence import (
     estimate_coherence,
     fit_coherence,
     get_model,
-    matern_coherence,
 )
 from roadsurf.isotropic import isotropic_spectrum
 
@@ -183,7 +182,9 @@ def test_measured_fit_recovers_exp_power():
     t = rs.tracks(psd, [-0.9, 0.9], length=20000.0, dx=0.1,
                   coherence=lambda n, b: np.exp(-((2 * np.pi * n * b / a) ** p)),
                   seed=7, amplitudes="rayleigh")
-    f = fit_coherence(b=1.8, model="exp-power", measured=(t.x, t.z[0], t.z[1]), nperseg=1024)
+    # fit band inside the generated band (above n_max the tracks carry no power)
+    f = fit_coherence(b=1.8, model="exp-power", measured=(t.x, t.z[0], t.z[1]), nperseg=1024,
+                      n=[0.02, 2.5])
     assert f.source["kind"] == "measured" and f.weights is not None
     for k, v in (("a", a), ("p", p)):
         # 4 standard errors (from the 1/sigma weights) + 3 % for the Welch window

@@ -1,0 +1,256 @@
+"""Coherent wheel tracks: pairing with profile(), ensemble coherence and PSD vs target."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import roadsurf as rs
+from roadsurf.coherence import coherence, fit_coherence
+from roadsurf.profiles import fft_grid
+from roadsurf.tracks import Tracks, _iso_on_bins, read_tracks, tracks, write_tracks
+
+PSD = rs.ISO8608("C")
+OFF = [-0.915, 0.915]
+B = 1.83
+LENGTH, DX, NPERSEG = 2000.0, 0.05, 2048
+
+
+def _hann_kernel(f: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """|W(f - n)|^2 of scipy's periodic Hann window (length NPERSEG, spacing DX).
+
+    Exact DTFT: w_m = 1/2 - 1/4 e^{2 pi i m/N} - 1/4 e^{-2 pi i m/N}, so W is a sum of
+    three Dirichlet kernels D(t) = sum_m e^{-i m t} = (1 - e^{-i N t}) / (1 - e^{-i t}).
+    """
+    big_n = NPERSEG
+    t = 2 * np.pi * np.subtract.outer(f, n) * DX
+
+    def dirichlet(u: np.ndarray) -> np.ndarray:
+        den = 1 - np.exp(-1j * u)
+        small = np.abs(den) < 1e-12
+        return np.where(small, big_n, (1 - np.exp(-1j * big_n * u)) / np.where(small, 1, den))
+
+    d = 2 * np.pi / big_n
+    w = 0.5 * dirichlet(t) - 0.25 * dirichlet(t + d) - 0.25 * dirichlet(t - d)
+    return np.abs(w) ** 2
+
+
+def expected_welch(gamma_bins_fn, f: np.ndarray, length: float) -> tuple[np.ndarray, ...]:
+    """Exact expectation of the Welch auto- and cross-PSD (detrend=False) of tracks whose
+    FFT bins carry variance ``var_j`` and coherence ``gamma_j``: the spectral-window
+    convolution (no statistical or resolution approximation)."""
+    g = fft_grid(PSD, length, DX)
+    sel = (g.n > f.min() - 0.2) & (g.n < f.max() + 0.2)  # Hann |W|^2 ~ 1e-12 beyond
+    # one-sided density scaling of scipy.signal.welch: 2 |DTFT|^2 / (fs sum w^2), and a
+    # cosine of variance v contributes (v/2) |W(f - n)|^2 (the image at f + n is ~1e-12)
+    m = np.arange(NPERSEG)
+    norm = DX / np.sum((0.5 - 0.5 * np.cos(2 * np.pi * m / NPERSEG)) ** 2)
+    k = _hann_kernel(f, g.n[sel]) * norm
+    gam = gamma_bins_fn(g.n[sel])
+    return k @ g.bin_variance[sel], k @ (g.bin_variance[sel] * gam)
+
+
+def ensemble(gen, seeds):
+    """Welch spectra of each realisation: n, S11, S22, Re S12 (M, nf) and the averages."""
+    rows = []
+    for s in seeds:
+        t = gen(s)
+        kw = dict(fs=1 / DX, window="hann", nperseg=NPERSEG, detrend=False)
+        n, a = signal.welch(t.z[0], **kw)
+        _, b = signal.welch(t.z[1], **kw)
+        _, c = signal.csd(t.z[0], t.z[1], **kw)
+        rows.append((a, b, c.real))
+    s11, s22, s12 = (np.array(v) for v in zip(*rows))
+    n_seg = 1 + (t.nx - NPERSEG) // (NPERSEG // 2)
+    k_tot = len(seeds) * n_seg / (1 + 2 * 0.1667**2)  # Hann 50 % overlap (Welch 1967)
+    return n, s11, s22, s12, k_tot
+
+
+def _jackknife_se(fn, *arrays):
+    """Jackknife standard error over realisations (axis 0) of fn(sums...)."""
+    m = arrays[0].shape[0]
+    tot = [a.sum(axis=0) for a in arrays]
+    loo = np.array([fn(*[t - a[i] for t, a in zip(tot, arrays)]) for i in range(m)])
+    return np.sqrt((m - 1) / m * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
+
+
+def check_against_target(gen, gamma_fn, seeds, length=LENGTH, jackknife=False):
+    n, s11, s22, s12, k_tot = ensemble(gen, seeds)
+    m = len(seeds)
+    if jackknife:
+        # a randomization surface has few modes per Welch bin: per-bin estimates are
+        # heavy-tailed, so compare sums over 12 log bands (sums of expectations are exact)
+        idx = np.flatnonzero((n >= 0.05) & (n <= 2.5))
+        f = n[idx]
+        e11, e12 = expected_welch(gamma_fn, f, length)
+        band = np.minimum((np.log(f / 0.05) / np.log(2.5 / 0.05) * 12).astype(int), 11)
+        agg = np.zeros((12, f.size))
+        agg[band, np.arange(f.size)] = 1.0
+        e11, e12 = agg @ e11, agg @ e12
+        a, b, c = s11[:, idx] @ agg.T, s22[:, idx] @ agg.T, s12[:, idx] @ agg.T
+    else:
+        idx = np.flatnonzero((n >= 0.05) & (n <= 2.5))[::4]
+        f = n[idx]
+        e11, e12 = expected_welch(gamma_fn, f, length)
+        a, b, c = s11[:, idx], s22[:, idx], s12[:, idx]
+
+    def coh(x, y, z):
+        return z / np.sqrt(x * y)
+
+    est_gamma = coh(a.sum(0), b.sum(0), c.sum(0))
+    target = e12 / e11
+    if jackknife:
+        # realisations are the independent samples (segments of one line share the
+        # surface's modes, so they are not independent); 5 jackknife standard errors
+        # (the SE itself is uncertain by ~1/sqrt(2M))
+        sd = _jackknife_se(coh, a, b, c)
+        psd_sd = [_jackknife_se(lambda x: x / m, v) / e11 for v in (a, b)]
+        k = 5.0
+    else:
+        # Gaussian estimator statistics: sd(Re gamma) = (1 - gamma^2)/sqrt(2K) (delta
+        # method, Bendat & Piersol ch. 9) + O(1/K) ratio bias; 4.5 sd per point, ~30
+        # points -> false alarm ~2e-4
+        sd = (1 - target**2) / np.sqrt(2 * k_tot) + 1.0 / k_tot
+        psd_sd = [np.full(f.shape, 1.0 / np.sqrt(k_tot))] * 2  # Welch: relative 1/sqrt(K)
+        k = 4.5
+    assert np.all(np.abs(est_gamma - target) < k * sd), np.max(np.abs(est_gamma - target) / sd)
+    # each track's PSD vs the exact expectation of the estimator
+    for v, sdv in zip((a, b), psd_sd):
+        ratio = v.sum(0) / m / e11
+        assert np.all(np.abs(ratio - 1) < k * sdv), np.max(np.abs(ratio - 1) / sdv)
+    return est_gamma, target
+
+
+def _gen(coh, amplitudes="rayleigh"):
+    return lambda s: tracks(PSD, OFF, LENGTH, DX, coherence=coh, seed=s, amplitudes=amplitudes)
+
+
+# ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("amplitudes", ["deterministic", "rayleigh"])
+def test_track0_is_the_profile_for_every_option(amplitudes):
+    p = rs.profile(PSD, 200.0, DX, seed=11, amplitudes=amplitudes)
+    fit = fit_coherence(PSD, [1.0, 2.0], model="exp-power")
+    for coh in ("isotropic", "identical", "independent", fit,
+                lambda n, b: np.full(n.shape, 0.3)):
+        with warnings.catch_warnings():  # exp-power is not positive definite for 3 tracks
+            warnings.simplefilter("ignore", RuntimeWarning)
+            t = tracks(PSD, [0.0, 1.0, 2.5], 200.0, DX, coherence=coh, seed=11,
+                       amplitudes=amplitudes)
+        np.testing.assert_array_equal(t.z[0], p.z)
+        np.testing.assert_array_equal(t.x, p.x)
+        assert t.z.shape == (3, p.nx) and t.y.tolist() == [0.0, 1.0, 2.5]
+
+
+def test_identical_and_seeded_reproducibility():
+    t = tracks(PSD, OFF, 500.0, DX, coherence="identical", seed=3)
+    np.testing.assert_array_equal(t.z[0], t.z[1])
+    a = tracks(PSD, OFF, 500.0, DX, seed=3)
+    b = tracks(PSD, OFF, 500.0, DX, seed=3)
+    np.testing.assert_array_equal(a.z, b.z)
+    assert not np.array_equal(a.z[1], tracks(PSD, OFF, 500.0, DX, seed=4).z[1])
+
+
+def test_ensemble_isotropic():
+    _, target = check_against_target(
+        _gen("isotropic"), lambda n: _iso_on_bins(PSD, n, B), range(48))
+    assert target.max() > 0.7 and target.min() < 0.05  # a real test of the shape
+
+
+def test_ensemble_independent():
+    _, target = check_against_target(_gen("independent"), np.zeros_like, range(48))
+    np.testing.assert_array_equal(target, 0.0)
+
+
+def test_ensemble_fit_and_callable():
+    fit = fit_coherence(PSD, [1.0, 1.83, 2.5], model="rational")
+    check_against_target(_gen(fit), lambda n: fit(n, B), range(32))
+    check_against_target(_gen(lambda n, b: -0.5 * np.exp(-n * b)),
+                         lambda n: -0.5 * np.exp(-n * B), range(32))
+
+
+def test_ensemble_surface():
+    """Lines of one randomization surface: coherence is the isotropic one."""
+    length = 400.0
+
+    def gen(s):
+        return tracks(PSD, OFF, length, DX, coherence="surface", seed=s)
+
+    # target: the surface's line spectrum is continuous; the FFT-grid bin sums are a
+    # Riemann sum with bins ~1/20 of the Welch resolution (error << the jackknife SE)
+    check_against_target(gen, lambda n: _iso_on_bins(PSD, n, B), range(40), length=length,
+                         jackknife=True)
+
+
+def test_surface_pairing_meaning():
+    from roadsurf.surface import surface_at
+
+    t = tracks(PSD, OFF, 100.0, DX, coherence="surface", seed=5)
+    z = surface_at(PSD, t.x, OFF, 5)
+    np.testing.assert_allclose(t.z, z, rtol=0, atol=1e-15)
+    # other offsets with the same seed: other lines of the SAME surface
+    t2 = tracks(PSD, [0.915, 3.0], 100.0, DX, coherence="surface", seed=5)
+    np.testing.assert_allclose(t2.z[0], t.z[1], rtol=0, atol=1e-12)
+
+
+def test_isotropic_interpolation_accuracy():
+    psd2 = rs.TwoSlopePSD(road_class="C")
+    rng = np.random.default_rng(0)
+    for psd in (PSD, psd2):
+        n = np.sort(rng.uniform(psd.n_min, psd.n_max, 80))
+        for b in (0.5, 1.83, 3.0, 8.0):
+            # documented accuracy of the cubic-spline tables: 1e-6
+            assert np.max(np.abs(_iso_on_bins(psd, n, b) - coherence(psd, n, b))) < 1e-6
+
+
+def test_three_tracks_isotropic_matrix_is_valid():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        t = tracks(PSD, [-1.0, 0.0, 1.0, 2.0], 300.0, DX, seed=1)
+    assert t.z.shape == (4, 6001) and "coherence_repair" not in t.meta
+
+
+def test_indefinite_closed_form_is_repaired_with_warning():
+    # gamma = 0.95 at b = 1 and 2 but -0.9 at b = 3 is not a valid correlation matrix
+    def bad(n, b):
+        return np.full(n.shape, -0.9 if b > 2.5 else 0.95)
+
+    with pytest.warns(RuntimeWarning, match="repaired.*largest change"):
+        t = tracks(PSD, [0.0, 1.0, 2.0, 3.0], 200.0, DX, coherence=bad, seed=1)
+    assert 0 < t.meta["coherence_repair"] < 2
+    np.testing.assert_array_equal(t.z[0], rs.profile(PSD, 200.0, DX, seed=1).z)
+
+
+def test_csv_round_trip(tmp_path):
+    t = tracks(PSD, OFF, 50.0, DX, seed=2)
+    p = write_tracks(tmp_path / "t.csv", t)
+    head = p.read_text().splitlines()
+    assert any(line.startswith("# offsets_m: [-0.915, 0.915]") for line in head)
+    assert "x_m,z0_m,z1_m" in head
+    u = read_tracks(p)
+    np.testing.assert_array_equal(u.z, t.z)
+    np.testing.assert_array_equal(u.y, t.y)
+    assert u.psd == PSD and u.coherence == "isotropic"
+    assert isinstance(Tracks.load(p), Tracks)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="distinct"):
+        tracks(PSD, [0.5, 0.5], 50.0, DX)
+    with pytest.raises(ValueError, match="finite"):
+        tracks(PSD, [0.0, math.nan], 50.0, DX)
+    with pytest.raises(ValueError, match="coherence must be one of"):
+        tracks(PSD, OFF, 50.0, DX, coherence="gauss")
+    with pytest.raises(ValueError, match=r"\[-1, 1\]"):
+        tracks(PSD, OFF, 50.0, DX, coherence=lambda n, b: np.full(n.shape, 1.5))
+    with pytest.raises(ValueError, match="shape"):
+        tracks(PSD, OFF, 50.0, DX, coherence=lambda n, b: np.ones(3))
+    with pytest.raises(ValueError, match="dx"):
+        tracks(PSD, OFF, 50.0, 0.5)
+    with pytest.raises(ValueError, match="n_modes"):
+        tracks(PSD, OFF, 50.0, DX, n_modes=10)
