@@ -45,6 +45,8 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="always show the progress bar (default: only on a terminal)")
     parser.add_argument("--no-progress", dest="progress", action="store_false",
                         help="never show the progress bar")
+    parser.add_argument("--no-figures", dest="figures", action="store_false",
+                        help="write the tables and report without the PNG figures")
     parser.add_argument("--dry-run", action="store_true",
                         help="validate the study and print the grid, run nothing")
 
@@ -111,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         with _sigterm_as_interrupt():
             res = run_study(study, out, executor=executor, workers=args.workers,
                             force=args.force, progress=args.progress,
-                            max_in_flight=max_in_flight)
+                            max_in_flight=max_in_flight, figures=args.figures)
     except KeyboardInterrupt:
         print(f"vbi study: interrupted; finished tasks are saved in {out / 'study.sqlite'}; "
               "rerun the same command to resume", file=sys.stderr)
@@ -122,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
     n_failed_total = res.n_failed_total
     print(f"{study.name}: {res.n_tasks} tasks ({res.n_skipped} already done, {res.n_ran} run "
           f"now: {res.n_ok} ok, {res.n_failed} failed) in {res.elapsed:.1f} s")
-    print(f"results in {out}/: metrics.csv, summary.csv, report.md, figures/")
+    figs = ", figures/" if args.figures else ""
+    print(f"results in {out}/: metrics.csv, summary.csv, report.md{figs}")
     if n_failed_total:
         print(f"vbi study: {n_failed_total} task(s) failed (see {out / 'failures.csv'}); "
               "rerun the same command to retry them", file=sys.stderr)

@@ -68,13 +68,16 @@ METRICS: dict[str, tuple[str, bool, str]] = {
 
 DEFAULT_QUANTITIES: tuple[str, ...] = tuple(METRICS)
 
-_SECTIONS = ("study", "grid", "road", "bridge", "vehicle", "bumps", "outputs", "summary",
-             "backend_options", "task")
+_SECTIONS = ("study", "grid", "road", "bridge", "vehicle", "bumps", "scenario", "outputs",
+             "summary", "backend_options", "task")
 _STUDY_KEYS = ("name", "title", "seed", "samples")
 _GRID_KEYS = ("speeds", "descriptions", "backends")
 _ROAD_KEYS = ("class", "gd0", "w", "n0", "n_min", "n_max", "psd", "dx", "approach")
 _OUTPUT_KEYS = ("quantities", "points", "time_histories")
 _SUMMARY_KEYS = ("reference", "confidence", "percentiles")
+#: Scenario settings a study may set (``extra_time`` is excluded: the road length
+#: would then depend on the speed, breaking the pairing of samples across speeds).
+_SCENARIO_KEYS = ("dt", "envelopment", "retained_modes", "gravity")
 
 #: Task function used when the study file has no ``[task]`` table.
 DEFAULT_TASK = "vbi_backends.study.tasks:simulate_task"
@@ -157,6 +160,9 @@ class Study:
         Road spectrum and sampling, bridge factory and vehicle factory settings.
     bumps : tuple of dict
         Discrete bumps (keyword arguments of :class:`vbi_backends.Bump`).
+    scenario : dict
+        Extra :class:`vbi_backends.Scenario` settings (``dt``, ``envelopment``,
+        ``retained_modes``, ``gravity``).
     quantities : tuple of str
         Metrics reported (keys of :data:`METRICS`).
     points : tuple
@@ -187,6 +193,7 @@ class Study:
     bridge: dict[str, Any]
     vehicle: dict[str, Any]
     bumps: tuple[dict[str, Any], ...] = ()
+    scenario: dict[str, Any] = field(default_factory=dict)
     quantities: tuple[str, ...] = DEFAULT_QUANTITIES
     points: tuple[Any, ...] = ("midspan",)
     time_histories: bool = False
@@ -273,6 +280,8 @@ class Study:
             raise StudyError("bumps must be an array of tables ([[bumps]]); "
                              f"got {bumps_raw!r}")
         bumps = tuple(dict(b) for b in bumps_raw)
+        scenario = dict(_table(data, "scenario", required=False))
+        _check_keys("[scenario]", scenario, _SCENARIO_KEYS)
 
         out = _table(data, "outputs", required=False)
         _check_keys("[outputs]", out, _OUTPUT_KEYS)
@@ -334,7 +343,8 @@ class Study:
 
         return cls(name=name, title=title, seed=seed, samples=samples, speeds=speeds,
                    descriptions=descriptions, backends=backends, road=road, bridge=bridge,
-                   vehicle=vehicle, bumps=bumps, quantities=quantities, points=tuple(points),
+                   vehicle=vehicle, bumps=bumps, scenario=scenario, quantities=quantities,
+                   points=tuple(points),
                    time_histories=time_histories, reference=reference,
                    confidence=confidence, percentiles=percentiles,
                    backend_options=backend_options, task=task, source=source)
@@ -349,6 +359,7 @@ class Study:
                      "backends": list(self.backends)},
             "road": dict(self.road), "bridge": dict(self.bridge), "vehicle": dict(self.vehicle),
             "bumps": [dict(b) for b in self.bumps],
+            "scenario": dict(self.scenario),
             "outputs": {"quantities": list(self.quantities), "points": list(self.points),
                         "time_histories": self.time_histories},
             "summary": {"reference": self.reference, "confidence": self.confidence,

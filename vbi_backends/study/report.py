@@ -24,9 +24,11 @@ __all__ = ["write_outputs"]
 _FIG_DPI = 110
 
 
-def write_outputs(study: Study, store: StudyStore, folder: str | os.PathLike[str]
-                  ) -> dict[str, Path]:
+def write_outputs(study: Study, store: StudyStore, folder: str | os.PathLike[str], *,
+                  figures: bool = True) -> dict[str, Path]:
     """Write the tables, figures and Markdown report of ``study`` into ``folder``.
+
+    ``figures=False`` skips the PNG figures (the report then has tables only).
 
     Returns
     -------
@@ -52,10 +54,11 @@ def write_outputs(study: Study, store: StudyStore, folder: str | os.PathLike[str
         out["failures"] = fpath
     elif fpath.exists():
         fpath.unlink()
-    figdir = folder / "figures"
-    figdir.mkdir(exist_ok=True)
     summary = [dict(zip(sh, r)) for r in sb]
-    out.update(_figures(study, rows, summary, figdir))
+    if figures:
+        figdir = folder / "figures"
+        figdir.mkdir(exist_ok=True)
+        out.update(_figures(study, rows, summary, figdir))
     out["report"] = folder / "report.md"
     _write_report(study, rows, summary, out, out["report"])
     return out

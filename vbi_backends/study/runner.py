@@ -254,7 +254,8 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
               executor: Executor | None = None, workers: int | None = None,
               task_fn: TaskFn | None = None, force: bool = False,
               progress: bool | None = None, max_in_flight: int | None = None,
-              mp_context: str | None = None, write_outputs: bool = True) -> StudyRun:
+              mp_context: str | None = None, write_outputs: bool = True,
+              figures: bool = True) -> StudyRun:
     """Run (or resume) a study and write its tables and report.
 
     Parameters
@@ -289,6 +290,8 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         be importable. Workers never use the parent's database connection.
     write_outputs : bool
         Write ``metrics.csv``, ``summary.csv`` and the report at the end.
+    figures : bool
+        Draw the report's figures (``figures/*.png``).
 
     Returns
     -------
@@ -312,6 +315,12 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         raise StudyError(f"workers must be an integer >= 1; got {workers!r}")
     if max_in_flight is not None and (not isinstance(max_in_flight, int) or max_in_flight < 1):
         raise StudyError(f"max_in_flight must be an integer >= 1; got {max_in_flight!r}")
+    base_fn: Any = task_fn
+    while isinstance(base_fn, functools.partial):
+        base_fn = base_fn.func
+    validate = getattr(base_fn, "validate_study", None)
+    if validate is not None:
+        validate(study)
     t_start = time.perf_counter()
     folder = Path(out)
     tasks = study.tasks()
@@ -330,7 +339,7 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         if write_outputs:
             from .report import write_outputs as _write
 
-            run.outputs = _write(study, store, folder)
+            run.outputs = _write(study, store, folder, figures=figures)
     finally:
         store.close()
     run.elapsed = time.perf_counter() - t_start

@@ -135,3 +135,13 @@ def simulate_task(study: Study, task: Task) -> Any:
     from .simulation import run_simulation
 
     return run_simulation(study, task)
+
+
+def _validate_simulation(study: Study) -> None:
+    from .simulation import check_models
+
+    check_models(study)
+
+
+#: Checked by :func:`~vbi_backends.study.run_study` in the parent before anything runs.
+simulate_task.validate_study = _validate_simulation  # type: ignore[attr-defined]

@@ -1,0 +1,203 @@
+"""``vbi study``: resume after SIGKILL, unreachable scheduler, bad input, the demo study."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from roadsurf.cli import build_main
+
+# The `vbi` entry point is built exactly like this in vbi_backends/cli.py.
+MAIN = build_main("vbi", "vbi_backends.commands", "vbi")
+MAIN_CODE = ("import sys; from roadsurf.cli import build_main; "
+             "sys.exit(build_main('vbi', 'vbi_backends.commands', 'vbi')())")
+
+
+def synthetic_toml(path: Path, samples: int = 6, **task) -> Path:
+    opts = "".join(f"{k} = {v!r}\n" for k, v in task.items())
+    path.write_text(textwrap.dedent("""\
+        [study]
+        name = "synthetic"
+        seed = 5
+        samples = {samples}
+
+        [grid]
+        speeds = [10.0, 20.0, 30.0]
+        descriptions = ["identical", "isotropic"]
+        backends = ["planar", "vertical"]
+
+        [road]
+        class = "C"
+
+        [bridge]
+        type = "beam"
+        spans = [25.0]
+
+        [vehicle]
+        type = "h20_44"
+
+        [task]
+        function = "vbi_backends.study.tasks:synthetic_task"
+        """).format(samples=samples) + opts)
+    return path
+
+
+def _ok_keys(db: Path) -> set[str]:
+    conn = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
+    try:
+        return {k for (k,) in conn.execute("SELECT key FROM tasks WHERE status = 'ok'")}
+    except sqlite3.OperationalError:     # tables not created yet
+        return set()
+    finally:
+        conn.close()
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            state = next(line for line in fh if line.startswith("State:"))
+        return "Z" in state.split()[1]
+    except (FileNotFoundError, ProcessLookupError, StopIteration):
+        return True
+
+
+def test_sigkill_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
+    log = tmp_path / "runs.log"
+    toml = synthetic_toml(tmp_path / "s.toml", samples=5, delay=0.1, log=str(log))
+    out = tmp_path / "out"
+    db = out / "study.sqlite"
+    cmd = [sys.executable, "-c", MAIN_CODE, "study", str(toml), "-o", str(out),
+           "--workers", "2", "--no-figures"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if db.exists() and len(_ok_keys(db)) >= 10:
+                break
+            assert proc.poll() is None, proc.stderr.read().decode()
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGKILL)               # the runner only, not its workers
+        proc.wait(10)
+        committed = _ok_keys(db)
+        assert 10 <= len(committed) < 60
+        assert not (out / "metrics.csv").exists()       # outputs come at the end only
+        conn = sqlite3.connect(db)
+        workers = {int(w.split(":")[1]) for (w,) in conn.execute("SELECT worker FROM tasks")}
+        conn.close()
+        # Orphaned workers notice that their parent died and exit (watchdog, 0.5 s poll).
+        t_end = time.monotonic() + 10
+        while time.monotonic() < t_end and not all(_gone(p) for p in workers):
+            time.sleep(0.1)
+        assert all(_gone(p) for p in workers)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    # Rerun the same command: resumes.
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert f"{len(committed)} already done" in res.stdout
+    runs = log.read_text().split()
+    for key in committed:                 # no task finished before the kill ran again
+        assert runs.count(key) == 1, key
+    assert len(runs) - 60 <= 4            # only tasks in flight at the kill ran twice
+    conn = sqlite3.connect(db)
+    oks = [k for (k,) in conn.execute("SELECT key FROM attempts WHERE status = 'ok'")]
+    assert len(oks) == len(set(oks)) == 60                # one committed run per task
+    conn.close()
+    # Same table as an uninterrupted run.
+    ref_toml = synthetic_toml(tmp_path / "ref.toml", samples=5)
+    assert MAIN(["study", str(ref_toml), "-o", str(tmp_path / "ref"), "--workers", "2",
+                 "--no-figures"]) == 0
+    assert (out / "metrics.csv").read_bytes() == (tmp_path / "ref" / "metrics.csv").read_bytes()
+    assert (out / "summary.csv").read_bytes() == (tmp_path / "ref" / "summary.csv").read_bytes()
+
+
+def test_unreachable_scheduler_is_a_clear_error_and_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    with socket.socket() as s:                 # a free loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    toml = synthetic_toml(tmp_path / "s.toml", samples=1)
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    status = MAIN(["study", str(toml), "-o", str(out), "--scheduler",
+                   f"tcp://127.0.0.1:{port}", "--timeout", "1"])
+    assert status == 2
+    assert time.monotonic() - t0 < 20
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach the Dask scheduler" in err[0]
+    assert not out.exists()
+
+
+def test_bad_study_file_exit_2_one_line_nothing_written(tmp_path, capsys):
+    toml = synthetic_toml(tmp_path / "s.toml", samples=1)
+    toml.write_text(toml.read_text().replace("[road]\n", "[road]\nroughness = 3\n"))
+    out = tmp_path / "out"
+    assert MAIN(["study", str(toml), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown key 'roughness'" in err[0]
+    assert not out.exists()
+    zero = synthetic_toml(tmp_path / "z.toml", samples=1)
+    zero.write_text(zero.read_text().replace("samples = 1", "samples = 0"))
+    assert MAIN(["study", str(zero), "-o", str(out)]) == 2
+    assert "samples must be an integer >= 1" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_folder_with_another_study_needs_force(tmp_path, capsys):
+    a = synthetic_toml(tmp_path / "a.toml", samples=1)
+    b = synthetic_toml(tmp_path / "b.toml", samples=1)
+    b.write_text(b.read_text().replace("seed = 5", "seed = 6"))
+    out = tmp_path / "out"
+    assert MAIN(["study", str(a), "-o", str(out), "--workers", "1", "--no-figures"]) == 0
+    first = (out / "metrics.csv").read_bytes()
+    capsys.readouterr()
+    assert MAIN(["study", str(b), "-o", str(out), "--workers", "1", "--no-figures"]) == 2
+    assert "holds a different study" in capsys.readouterr().err
+    assert (out / "metrics.csv").read_bytes() == first          # untouched
+    assert MAIN(["study", str(b), "-o", str(out), "--workers", "1", "--force",
+                 "--no-figures"]) == 0
+    assert (out / "metrics.csv").read_bytes() != first
+
+
+def test_failed_task_gives_exit_1_and_failures_csv(tmp_path, capsys):
+    toml = synthetic_toml(tmp_path / "s.toml", samples=1, fail=["0|20.0|isotropic|planar"])
+    out = tmp_path / "out"
+    assert MAIN(["study", str(toml), "-o", str(out), "--workers", "1", "--no-figures"]) == 1
+    cap = capsys.readouterr()
+    assert "11 ok, 1 failed" in cap.out and "rerun the same command" in cap.err
+    assert (out / "failures.csv").exists() and (out / "report.md").exists()
+
+
+def test_demo_dry_run(capsys):
+    assert MAIN(["study", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "study 'demo'" in out and "tasks" in out
+
+
+@pytest.mark.slow
+def test_demo_study_runs_and_matches_on_dask(tmp_path):
+    """The built-in demo (the README's main job), locally and on a LocalCluster: same table."""
+    distributed = pytest.importorskip("distributed")
+    assert MAIN(["study", "-o", str(tmp_path / "local"), "--workers", "2"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        assert MAIN(["study", "-o", str(tmp_path / "dask"), "--scheduler",
+                     cluster.scheduler_address]) == 0
+    for name in ("metrics.csv", "summary.csv"):
+        assert ((tmp_path / "local" / name).read_bytes()
+                == (tmp_path / "dask" / name).read_bytes())
+    report = (tmp_path / "local" / "report.md").read_text()
+    assert "## daf_deflection" in report and "figures/daf_vs_speed_descriptions.png" in report

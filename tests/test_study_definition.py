@@ -1,0 +1,128 @@
+"""Study definitions: TOML parsing, strict validation, the task grid, paired seeds."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from vbi_backends.study import DESCRIPTIONS, Study, StudyError, demo_study_path, load_study
+from vbi_backends.study.definition import METRICS
+
+BASE = {
+    "study": {"name": "t", "seed": 11, "samples": 3},
+    "grid": {"speeds": [10.0, 25.0], "descriptions": ["identical", "isotropic"],
+             "backends": ["planar", "vertical"]},
+    "road": {"class": "C", "dx": 0.1},
+    "bridge": {"type": "beam", "spans": [25.0]},
+    "vehicle": {"type": "h20_44"},
+    "task": {"function": "vbi_backends.study.tasks:synthetic_task"},
+}
+
+
+def make(**changes):
+    d = copy.deepcopy(BASE)
+    for path, v in changes.items():
+        sec, _, key = path.partition("__")
+        if key:
+            d.setdefault(sec, {})[key] = v
+        else:
+            d[sec] = v
+    return Study.from_dict(d)
+
+
+def test_demo_study_loads_and_is_small():
+    st = load_study(None)
+    assert st.source == str(demo_study_path())
+    assert 1 <= st.n_tasks <= 200
+    assert set(st.descriptions) <= set(DESCRIPTIONS)
+    assert st.reference in st.descriptions
+
+
+def test_grid_order_keys_and_count():
+    st = make()
+    tasks = st.tasks()
+    assert len(tasks) == st.n_tasks == 3 * 2 * 2 * 2
+    assert tasks == sorted(tasks)
+    assert len({t.key for t in tasks}) == len(tasks)
+    assert tasks[0].key == "0|10.0|identical|planar"
+    assert tasks[-1].key == "2|25.0|isotropic|vertical"
+
+
+def test_paired_seeds_depend_on_sample_only():
+    st = make()
+    states = {}
+    for t in st.tasks():
+        draw = np.random.default_rng(t.seed_sequence(st.seed)).random(3)
+        states.setdefault(t.sample, draw)
+        np.testing.assert_array_equal(states[t.sample], draw)   # same road in every cell
+    assert not np.array_equal(states[0], states[1])
+    # sample i is the i-th child of the study seed
+    child = np.random.SeedSequence(11).spawn(3)[2]
+    t2 = st.tasks()[-1]
+    assert t2.seed_sequence(11).generate_state(4).tolist() == child.generate_state(4).tolist()
+
+
+def test_fingerprint_ignores_grid_but_not_physics():
+    a = make()
+    assert make(study__samples=10).fingerprint == a.fingerprint
+    assert make(grid__speeds=[10.0, 25.0, 30.0]).fingerprint == a.fingerprint
+    assert make(study__seed=12).fingerprint != a.fingerprint
+    assert make(road__class="D").fingerprint != a.fingerprint
+
+
+def test_metric_names_with_points():
+    st = make(outputs={"quantities": ["daf_deflection", "dlc"], "points": ["midspan", 6.25]})
+    assert st.metric_names == ("daf_deflection", "daf_deflection@6.25m", "dlc")
+    assert make().metric_names == tuple(METRICS)
+
+
+@pytest.mark.parametrize(("changes", "match"), [
+    ({"colour": {}}, "unknown key 'colour'"),
+    ({"grid__step": 1}, r"\[grid\]: unknown key 'step'"),
+    ({"study__sample": 3}, r"\[study\]: unknown key 'sample'"),
+    ({"road__klass": "C"}, r"\[road\]: unknown key 'klass'"),
+    ({"grid__speeds": []}, "speeds must not be empty"),
+    ({"grid__descriptions": []}, "descriptions must not be empty"),
+    ({"grid__backends": []}, "backends must not be empty"),
+    ({"grid__descriptions": ["identical", "wavy"]}, "unknown description 'wavy'"),
+    ({"grid__backends": ["planar", "warp-drive"]}, "unknown backend 'warp-drive'"),
+    ({"grid__speeds": [10.0, -1.0]}, r"speeds\[1\] must be a finite number > 0"),
+    ({"grid__speeds": [10.0, 10.0]}, "listed twice"),
+    ({"study__samples": 0}, "samples must be an integer >= 1; got 0"),
+    ({"study__samples": 2.5}, "samples must be an integer"),
+    ({"study__seed": -1}, "seed must be an integer >= 0"),
+    ({"summary": {"reference": "surface"}}, "reference must be one of the study's"),
+    ({"summary": {"confidence": 1.5}}, r"confidence must be in \(0, 1\)"),
+    ({"outputs": {"quantities": ["daf"]}}, "unknown quantity 'daf'"),
+    ({"outputs": {"points": ["quarter"]}}, "points"),
+    ({"task": {"function": "no_such_module_xyz:f"}}, "cannot be imported"),
+    ({"road": {"class": "Z"}}, "road_class must be one of"),
+    ({"road": {"class": "C", "gd0": 1e-4}}, "exactly one of"),
+    ({"backend_options": {"modal": {"n_modes": 3}}}, "not one of the study's backends"),
+    ({"bridge": {"spans": [25.0]}}, r"\[bridge\] type is required"),
+])
+def test_bad_study_is_refused_with_a_clear_message(changes, match):
+    with pytest.raises(StudyError, match=match):
+        make(**changes)
+
+
+def test_missing_table_and_bad_toml(tmp_path):
+    d = copy.deepcopy(BASE)
+    del d["grid"]
+    with pytest.raises(StudyError, match=r"missing table \[grid\]"):
+        Study.from_dict(d)
+    p = tmp_path / "bad.toml"
+    p.write_text("[study\nname = 1\n")
+    with pytest.raises(StudyError, match="not valid TOML"):
+        load_study(p)
+
+
+def test_overrides_revalidate():
+    st = make()
+    assert st.with_overrides(samples=7).samples == 7
+    with pytest.raises(StudyError, match="samples must be an integer >= 1"):
+        st.with_overrides(samples=0)
+    with pytest.raises(StudyError, match="cannot override"):
+        st.with_overrides(bridge={})

@@ -1,0 +1,215 @@
+"""The study runner: determinism across executors, failures, crashes, the store, resume.
+
+These tests use the deterministic synthetic task
+(:func:`vbi_backends.study.synthetic_task`), a cheap function of the task's
+seed, so they test the runner and the store, not the physics.
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import math
+import sqlite3
+
+import numpy as np
+import pytest
+
+from vbi_backends.study import (
+    Progress,
+    Study,
+    StudyError,
+    StudyStore,
+    run_study,
+    synthetic_task,
+)
+from vbi_backends.study.summary import read_csv
+
+SYNTH = {
+    "study": {"name": "synthetic", "seed": 42, "samples": 4},
+    "grid": {"speeds": [10.0, 22.5, 30.0], "descriptions": ["identical", "isotropic"],
+             "backends": ["planar", "vertical"]},
+    "road": {"class": "C"},
+    "bridge": {"type": "beam", "spans": [25.0]},
+    "vehicle": {"type": "h20_44"},
+    "task": {"function": "vbi_backends.study.tasks:synthetic_task"},
+}
+
+
+def synthetic(samples: int = 4, **task_options) -> Study:
+    d = copy.deepcopy(SYNTH)
+    d["study"]["samples"] = samples
+    d["task"].update(task_options)
+    return Study.from_dict(d)
+
+
+def read_bytes(folder, name="metrics.csv") -> bytes:
+    return (folder / name).read_bytes()
+
+
+def test_tables_identical_for_1_and_2_workers_and_dask(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    st = synthetic(samples=4)
+    r1 = run_study(st, tmp_path / "w1", workers=1, progress=False, figures=False)
+    r2 = run_study(st, tmp_path / "w2", workers=2, max_in_flight=3, progress=False, figures=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        r3 = run_study(st, tmp_path / "dask", executor=client.get_executor(), progress=False,
+                       figures=False)
+    assert r1.n_ok == r2.n_ok == r3.n_ok == st.n_tasks
+    for name in ("metrics.csv", "summary.csv"):
+        ref = read_bytes(tmp_path / "w1", name)
+        assert read_bytes(tmp_path / "w2", name) == ref
+        assert read_bytes(tmp_path / "dask", name) == ref
+    # ...and equal to the bit to a bare loop over the task function (repr round trip).
+    header, rows = read_csv(tmp_path / "w1" / "metrics.csv")
+    assert len(rows) == st.n_tasks
+    for task, row in zip(st.tasks(), rows):
+        assert row[:4] == [str(task.sample), repr(task.speed), task.description, task.backend]
+        expected = synthetic_task(st, task)
+        got = dict(zip(header[5:], map(float, row[5:])))
+        assert got == expected
+
+
+def test_failed_task_is_recorded_and_retried(tmp_path):
+    flag = tmp_path / "broken"
+    flag.write_text("fail while I exist")
+    bad = "1|22.5|isotropic|planar"
+    st = synthetic(samples=2, fail=[bad], fail_while=str(flag))
+    out = tmp_path / "out"
+    r = run_study(st, out, workers=2, progress=False, figures=False)
+    assert (r.n_ok, r.n_failed, r.n_failed_total) == (st.n_tasks - 1, 1, 1)
+    _, rows = read_csv(out / "metrics.csv")
+    failed = [row for row in rows if row[4] == "failed"]
+    assert len(failed) == 1 and failed[0][:4] == ["1", "22.5", "isotropic", "planar"]
+    assert all(v == "nan" for v in failed[0][5:])
+    _, frows = read_csv(out / "failures.csv")
+    assert frows[0][4] == f"RuntimeError: synthetic failure of task {bad}"
+    assert "Failed tasks" in (out / "report.md").read_text()
+    # The problem goes away; a rerun computes only the failed task.
+    flag.unlink()
+    r = run_study(st, out, workers=2, progress=False, figures=False)
+    assert (r.n_skipped, r.n_ran, r.n_ok, r.n_failed_total) == (st.n_tasks - 1, 1, 1, 0)
+    assert not (out / "failures.csv").exists()
+    with StudyStore(out, st, "x", force=True) as _:
+        pass
+    # (force with another identity discarded the store: nothing left)
+    conn = sqlite3.connect(out / "study.sqlite")
+    assert conn.execute("SELECT COUNT(*) FROM tasks").fetchone()[0] == 0
+
+
+def test_attempt_log_after_retry(tmp_path):
+    flag = tmp_path / "broken"
+    flag.write_text("x")
+    bad = "0|10.0|identical|vertical"
+    st = synthetic(samples=1, fail=[bad], fail_while=str(flag))
+    out = tmp_path / "out"
+    run_study(st, out, workers=1, progress=False, write_outputs=False)
+    flag.unlink()
+    run_study(st, out, workers=1, progress=False, write_outputs=False)
+    conn = sqlite3.connect(out / "study.sqlite")
+    log = conn.execute("SELECT key, status FROM attempts ORDER BY id").fetchall()
+    assert [s for k, s in log if k == bad] == ["failed", "ok"]
+    assert len(log) == st.n_tasks + 1          # every other task committed exactly once
+    att = conn.execute("SELECT attempts FROM tasks WHERE key = ?", (bad,)).fetchone()[0]
+    assert att == 2
+
+
+def test_worker_crash_blames_only_the_crashing_task(tmp_path):
+    bad = "0|22.5|isotropic|planar"
+    st = synthetic(samples=1, crash=[bad])
+    r = run_study(st, tmp_path / "out", workers=2, progress=False, figures=False)
+    assert (r.n_ok, r.n_failed) == (st.n_tasks - 1, 1)
+    _, frows = read_csv(tmp_path / "out" / "failures.csv")
+    assert [row[:4] for row in frows] == [["0", "22.5", "isotropic", "planar"]]
+    assert frows[0][4].startswith("WorkerCrash")
+
+
+def test_store_refuses_a_different_study_unless_forced(tmp_path):
+    out = tmp_path / "out"
+    run_study(synthetic(samples=1), out, workers=1, progress=False, figures=False)
+    other = Study.from_dict({**copy.deepcopy(SYNTH), "road": {"class": "D"}})
+    before = sorted(p.name for p in out.iterdir())
+    with pytest.raises(StudyError, match="holds a different study"):
+        run_study(other, out, workers=1, progress=False, figures=False)
+    assert sorted(p.name for p in out.iterdir()) == before
+    r = run_study(other, out, workers=1, progress=False, force=True)
+    assert r.n_skipped == 0 and r.n_ok == other.n_tasks
+
+
+def test_growing_the_grid_resumes_and_runs_only_new_tasks(tmp_path):
+    log = tmp_path / "runs.log"
+    out = tmp_path / "out"
+    r = run_study(synthetic(samples=2, log=str(log)), out, workers=2, progress=False,
+                  figures=False)
+    assert r.n_ran == 2 * 12
+    big = synthetic(samples=3, log=str(log))
+    r = run_study(big, out, workers=2, progress=False, figures=False)
+    assert (r.n_skipped, r.n_ran) == (24, 12)
+    keys = log.read_text().split()
+    assert sorted(keys) == sorted(t.key for t in big.tasks())   # each task ran once
+    ref = tmp_path / "ref"
+    run_study(big, ref, workers=1, progress=False, figures=False)
+    assert read_bytes(out) == read_bytes(ref)
+
+
+def test_time_histories_go_to_npz_files(tmp_path):
+    d = copy.deepcopy(SYNTH)
+    d["study"]["samples"] = 1
+    d["grid"]["speeds"] = [10.0]
+    d["outputs"] = {"time_histories": True}
+    d["task"]["histories"] = True
+    st = Study.from_dict(d)
+    out = tmp_path / "out"
+    run_study(st, out, workers=1, progress=False, figures=False)
+    conn = sqlite3.connect(out / "study.sqlite")
+    paths = [p for (p,) in conn.execute("SELECT history FROM tasks ORDER BY key")]
+    assert len(paths) == st.n_tasks and all(p.endswith(".npz") for p in paths)
+    with np.load(out / paths[0]) as z:
+        assert z["t"].shape == (50,) and z["z"].shape == (50,)
+
+
+def test_progress_bar_only_on_a_terminal():
+    class TTY(io.StringIO):
+        def isatty(self):
+            return True
+
+    quiet = io.StringIO()
+    p = Progress(10, 2, stream=quiet)
+    p.update(True)
+    p.close()
+    assert quiet.getvalue() == ""
+    tty = TTY()
+    p = Progress(10, 2, stream=tty, min_interval=0.0)
+    p.update(True)
+    p.update(False)
+    p.close()
+    text = tty.getvalue()
+    assert "4/10 tasks, 1 failed" in text and "task/s" in text and "ETA" in text
+    assert text.endswith("\n")
+
+
+def test_bad_runner_arguments(tmp_path):
+    st = synthetic(samples=1)
+    with pytest.raises(StudyError, match="workers must be an integer >= 1; got 0"):
+        run_study(st, tmp_path / "o", workers=0)
+    assert not (tmp_path / "o").exists()
+    f = tmp_path / "file"
+    f.write_text("")
+    with pytest.raises(StudyError, match="is not a folder"):
+        run_study(st, f, workers=1)
+
+
+def test_summary_and_figures_of_a_complete_study(tmp_path):
+    st = synthetic(samples=3)
+    r = run_study(st, tmp_path / "o", workers=2, progress=False)
+    header, rows = read_csv(tmp_path / "o" / "summary.csv")
+    i = header.index("mean")
+    assert all(math.isfinite(float(r[i])) for r in rows)
+    figs = {k: p for k, p in r.outputs.items() if k.startswith("fig_")}
+    assert set(figs) == {"fig_daf_descriptions", "fig_daf_backends", "fig_histograms",
+                         "fig_paired", "fig_comfort"}
+    report = (tmp_path / "o" / "report.md").read_text()
+    for p in figs.values():
+        assert p.stat().st_size > 1000 and f"figures/{p.name}" in report

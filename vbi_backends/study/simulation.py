@@ -1,0 +1,237 @@
+"""The vehicle-bridge simulation behind :func:`vbi_backends.study.simulate_task`.
+
+For a task ``(sample, speed, description, backend)``:
+
+1. the bridge is built by ``vbi_backends.bridges.<type>(**[bridge])`` and the
+   vehicle by ``vbi_backends.vehicles.<type>(**[vehicle])`` (``lane_offset``
+   removed); both are cached per worker process (they do not depend on the task);
+2. the road: :func:`roadsurf.tracks` of the study spectrum, one track per
+   distinct lateral wheel path of the FULL vehicle (``lane_offset + y`` of every
+   wheel, ascending), over ``approach + deck length + vehicle length + 2 m``
+   with step ``dx``, ``coherence = description`` and
+   ``seed = SeedSequence(study_seed, spawn_key=(sample,))``. The road length and
+   the paths do not depend on the speed or the backend, so one sample is one
+   road for every speed and backend; reduced (planar, vertical) vehicles read
+   the average of the tracks under the wheels they replace (the framework's
+   rule). For every description but ``"surface"`` track 0 is bit-identical
+   across descriptions (:mod:`roadsurf.tracks` pairing contract);
+3. :class:`vbi_backends.Scenario` with the bumps, ``approach``, the output
+   points and the ``[scenario]`` settings, run by
+   ``vbi_backends.simulate(scenario, backend, **[backend_options.<backend>])``;
+4. the metrics (see :data:`~vbi_backends.study.definition.METRICS`):
+   ``daf_deflection``/``daf_moment`` from :meth:`Result.daf` at each output
+   point, ``max_contact_force`` the largest wheel force (N), ``dlc`` the largest
+   wheel DLC, ``liftoff_count`` the total number of lift-off events, and the raw
+   and ``Wk``-weighted body acceleration RMS of the vehicle while on the deck.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+
+from .definition import Study, StudyError, Task, road_psd
+
+__all__ = ["build_bridge", "build_vehicle", "check_models", "road_for", "run_simulation"]
+
+#: Road length beyond the front axle's last position, m (constant: pairing).
+ROAD_MARGIN = 2.0
+DEFAULT_DX = 0.05
+DEFAULT_APPROACH = 30.0
+_VEHICLE_TYPES = ("h20_44", "half_car", "quarter_car", "sprung_mass", "moving_force", "load")
+
+
+@functools.lru_cache(maxsize=8)
+def _bridge_cached(spec: str) -> Any:
+    import vbi_backends as vbi
+
+    d = json.loads(spec)
+    kind = d.pop("type")
+    names = [n for n in getattr(vbi.bridges, "__all__", []) if n[:1].islower()]
+    fn = getattr(vbi.bridges, kind, None) if kind in names else None
+    if fn is None or not callable(fn) or isinstance(fn, type):
+        allowed = [n for n in names if callable(getattr(vbi.bridges, n))
+                   and not isinstance(getattr(vbi.bridges, n), type)
+                   and n not in ("rayleigh_coefficients",)]
+        raise StudyError(f"[bridge] type must be one of {', '.join(map(repr, allowed))}; "
+                         f"got {kind!r}")
+    try:
+        br = fn(**d)
+    except TypeError as exc:
+        raise StudyError(f"[bridge] ({kind}): {exc}") from None
+    if not isinstance(br, vbi.bridges.Bridge):
+        raise StudyError(f"[bridge] type {kind!r} does not build a Bridge")
+    return br
+
+
+def build_bridge(study: Study) -> Any:
+    """The study's bridge (cached per process; do not modify it)."""
+    return _bridge_cached(json.dumps(study.bridge, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=8)
+def _vehicle_cached(spec: str) -> Any:
+    import vbi_backends as vbi
+
+    d = json.loads(spec)
+    d.pop("lane_offset", None)
+    kind = d.pop("type")
+    if kind not in _VEHICLE_TYPES:
+        raise StudyError(f"[vehicle] type must be one of {', '.join(map(repr, _VEHICLE_TYPES))}"
+                         f"; got {kind!r}")
+    try:
+        return getattr(vbi.vehicles, kind)(**d)
+    except TypeError as exc:
+        raise StudyError(f"[vehicle] ({kind}): {exc}") from None
+
+
+def build_vehicle(study: Study) -> tuple[Any, float]:
+    """The study's vehicle and its lane offset (m)."""
+    lane = study.vehicle.get("lane_offset", 0.0)
+    if isinstance(lane, bool) or not isinstance(lane, (int, float)) or not math.isfinite(lane):
+        raise StudyError(f"[vehicle] lane_offset must be a finite number (m); got {lane!r}")
+    return _vehicle_cached(json.dumps(study.vehicle, sort_keys=True)), float(lane)
+
+
+def wheel_paths(vehicle: Any, lane_offset: float) -> np.ndarray:
+    """Distinct lateral wheel paths of ``vehicle`` at ``lane_offset``, ascending, m."""
+    ys = [lane_offset + float(y) for y in vehicle.wheel_y]
+    for road_y in vehicle.wheel_road_y:
+        ys.extend(lane_offset + float(y) for y in road_y)
+    return np.unique(np.round(np.asarray(ys), 12))
+
+
+def road_for(study: Study, task: Task, bridge: Any, vehicle: Any, lane_offset: float) -> Any:
+    """The random wheel tracks of ``task`` (depends on its sample and description only)."""
+    import roadsurf as rs
+
+    approach = float(study.road.get("approach", DEFAULT_APPROACH))
+    dx = float(study.road.get("dx", DEFAULT_DX))
+    length = approach + bridge.length + vehicle.length + ROAD_MARGIN
+    return rs.tracks(road_psd(study.road), wheel_paths(vehicle, lane_offset), length, dx,
+                     coherence=task.description, seed=task.seed_sequence(study.seed))
+
+
+def _scenario(study: Study, task: Task, road: Any) -> Any:
+    import vbi_backends as vbi
+
+    bridge = build_bridge(study)
+    vehicle, lane = build_vehicle(study)
+    bumps = [vbi.Bump(**b) for b in study.bumps]
+    points = [p for p in study.points if p != "midspan"]
+    return vbi.Scenario(bridge=bridge, vehicle=vehicle, speed=task.speed, lane_offset=lane,
+                        road=road, bumps=bumps,
+                        approach=float(study.road.get("approach", DEFAULT_APPROACH)),
+                        output_points=points, **study.scenario)
+
+
+def _simulate(study: Study, task: Task, road: Any) -> Any:
+    import vbi_backends as vbi
+    from vbi_backends.backends.base import UnknownOptionWarning
+
+    sc = _scenario(study, task, road)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnknownOptionWarning)
+        return vbi.simulate(sc, backend=task.backend,
+                            **study.backend_options.get(task.backend, {}))
+
+
+def metrics_of(study: Study, res: Any) -> dict[str, float]:
+    """Extract :attr:`Study.metric_names` from a :class:`vbi_backends.Result`."""
+    out: dict[str, float] = {}
+    has_moment = res.moment is not None and len(res.moment_x) > 0
+    for q in study.quantities:
+        if q in ("daf_deflection", "daf_moment"):
+            for p in study.points:
+                name = q if p == "midspan" else f"{q}@{float(p):g}m"
+                point = None if p == "midspan" else float(p)
+                if q == "daf_moment" and not has_moment:
+                    out[name] = math.nan
+                else:
+                    out[name] = res.daf("deflection" if q == "daf_deflection" else "moment",
+                                        point)
+        elif q == "max_contact_force":
+            out[q] = float(np.max(res.contact_force))
+        elif q == "dlc":
+            d = res.dlc()
+            out[q] = float(np.nanmax(d)) if np.any(np.isfinite(d)) else math.nan
+        elif q == "liftoff_count":
+            out[q] = float(res.liftoff().total)
+        elif q in ("body_acc_rms", "body_acc_rms_wk"):
+            if int(res.comfort_dofs[0]) < 0:
+                out[q] = math.nan        # a moving force has no body
+            else:
+                out[q] = res.body_acceleration_rms(weighted=q == "body_acc_rms_wk")
+    return out
+
+
+def run_simulation(study: Study, task: Task) -> Any:
+    """Simulate ``task`` and return its metrics (and time histories if asked for)."""
+    bridge = build_bridge(study)
+    vehicle, lane = build_vehicle(study)
+    road = road_for(study, task, bridge, vehicle, lane)
+    res = _simulate(study, task, road)
+    metrics = metrics_of(study, res)
+    if not study.time_histories:
+        return metrics
+    hist = {"t": res.t, "contact_force": res.contact_force, "in_contact": res.in_contact,
+            "output_x": res.output_x, "displacement": res.displacement,
+            "static_displacement": res.static_displacement,
+            "vehicle_acceleration": res.vehicle_acceleration}
+    if res.moment is not None:
+        hist.update(moment_x=res.moment_x, moment=res.moment, static_moment=res.static_moment)
+    return metrics, hist
+
+
+def check_models(study: Study) -> None:
+    """Check, in the parent and before anything is written, that the study can run.
+
+    Builds the bridge and the vehicle, instantiates every backend with its
+    options (an unknown option is an error here, not a warning), and builds
+    the scenario of the first task on a smooth road (lane offset on the deck,
+    approach, output points, time step).
+
+    Raises
+    ------
+    StudyError
+    """
+    import vbi_backends as vbi
+    from vbi_backends.backends.base import UnknownOptionWarning
+
+    try:
+        build_bridge(study)
+        vehicle, _ = build_vehicle(study)
+        for b in study.backends:
+            cls = vbi.get_backend(b)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", UnknownOptionWarning)
+                try:
+                    cls(**study.backend_options.get(b, {}))
+                except UnknownOptionWarning as w:
+                    raise StudyError(f"[backend_options.{b}]: {w}") from None
+        for i, b in enumerate(study.bumps):
+            try:
+                vbi.Bump(**b)
+            except TypeError as exc:
+                raise StudyError(f"bumps[{i}]: {exc}") from None
+        approach = float(study.road.get("approach", DEFAULT_APPROACH))
+        if approach < vehicle.length:
+            raise StudyError(f"[road] approach must be >= the vehicle length "
+                             f"({vehicle.length:g} m) so that it starts off the deck; "
+                             f"got {approach:g}")
+        sc = _scenario(study, study.tasks()[0], None)
+        sc.time_step()
+        dx = float(study.road.get("dx", DEFAULT_DX))
+        n_max = road_psd(study.road).band[1]
+        if dx > 1.0 / (2.0 * n_max):
+            raise StudyError(f"[road] dx must be <= 1/(2 n_max) = {1 / (2 * n_max):.4g} m "
+                             f"(Nyquist of the road band); got {dx:g}")
+    except StudyError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise StudyError(f"study {study.name!r} cannot run: {exc}") from None
