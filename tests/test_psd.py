@@ -1,0 +1,239 @@
+"""Tests of roadsurf.psd (the lead's module): class values, closed-form variances vs
+quadrature, TabulatedPSD interpolation, estimate_psd scaling, classify, bad input."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+import roadsurf as rs
+from roadsurf.psd import octave_average
+
+
+def quad_variance(psd: rs.RoadPSD, lo: float, hi: float, points=()) -> float:
+    """Independent reference: adaptive quadrature of psd(n) in n (break points given)."""
+    pts = sorted(p for p in points if lo < p < hi)
+    edges = [lo, *pts, hi]
+    return sum(integrate.quad(lambda n: float(psd(n)), a, b, epsabs=0, epsrel=1e-12,
+                              limit=200)[0] for a, b in itertools.pairwise(edges))
+
+
+# ----------------------------------------------------------------------------
+# ISO 8608 classes
+# ----------------------------------------------------------------------------
+
+def test_class_values_are_geometric_means_of_the_bands():
+    bounds = 8e-6 * 4.0 ** np.arange(9)  # 8, 32, 128, ... e-6 m^3
+    for k, c in enumerate("ABCDEFGH"):
+        assert rs.ISO_CLASSES[c] == pytest.approx(math.sqrt(bounds[k] * bounds[k + 1]),
+                                                  rel=1e-15)
+        p = rs.ISO8608(c)
+        assert p.gd0 == rs.ISO_CLASSES[c] and p.road_class == c and p.w == 2.0
+        assert rs.ISO8608(c.lower()).gd0 == p.gd0  # case-insensitive
+        # the class band is [bounds[k], bounds[k+1]): boundaries resolve upwards
+        assert rs.iso_class(bounds[k + 1] * (1 - 1e-9)) == c
+        assert rs.iso_class(bounds[k] * (1 + 1e-9)) == c
+    assert rs.ISO_CLASSES["A"] == 16e-6 and rs.ISO_CLASSES["H"] == pytest.approx(262144e-6)
+    assert rs.iso_class(1e-9) == "A" and rs.iso_class(1.0) == "H"  # clipped at the ends
+    assert rs.ISO_BAND == (0.011, 2.83) and rs.ISO_N0 == 0.1
+
+
+def test_iso_psd_values_and_band():
+    p = rs.ISO8608(gd0=1e-4, w=2.5, n_min=0.02, n_max=2.0)
+    n = np.array([0.01, 0.02, 0.1, 0.5, 2.0, 2.1, -0.5])
+    expected = np.where((np.abs(n) >= 0.02) & (np.abs(n) <= 2.0),
+                        1e-4 * (np.abs(n) / 0.1) ** -2.5, 0.0)
+    np.testing.assert_allclose(p(n), expected, rtol=1e-15)
+    assert p(0.1) == pytest.approx(1e-4, rel=1e-15)
+    assert p.power_law() == pytest.approx((1e-4 * 0.1**2.5, 2.5))
+    assert p(np.zeros((2, 3))).shape == (2, 3)
+
+
+# ----------------------------------------------------------------------------
+# Variances: closed forms vs quadrature (quad relative accuracy ~1e-12)
+# ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("psd,breaks", [
+    (rs.ISO8608("C"), ()),
+    (rs.ISO8608(gd0=3e-5, w=3.1, n_min=0.05, n_max=10.0), ()),
+    (rs.TwoSlopePSD(road_class="B", w1=2.5, w2=1.5), (0.1,)),
+    (rs.TwoSlopePSD(gd0=1e-4, w1=1.0, w2=3.0, n0=0.3), (0.3,)),  # w = 1: log piece
+    (rs.TabulatedPSD([0.02, 0.1, 0.5, 2.0], [1e-3, 2e-4, 1e-5, 1e-6], n_min=0.011,
+                     n_max=2.83), (0.02, 0.1, 0.5, 2.0)),
+    (rs.TabulatedPSD([0.05, 0.2, 1.0], [1e-4, 5e-6, 5e-6]), (0.2,)),  # flat piece
+], ids=["iso-C", "iso-w3.1", "two-slope", "two-slope-w1", "tabulated", "tabulated-flat"])
+def test_closed_form_variance_matches_quadrature(psd, breaks):
+    lo, hi = psd.band
+    tol = 1e-9  # quadrature ~1e-12 plus closed-form rounding
+    assert psd.variance() == pytest.approx(quad_variance(psd, lo, hi, breaks), rel=tol)
+    # sub-bands, including ones straddling the knots and partly outside the band
+    for a, b in [(lo * 1.7, hi / 3.0), (0.0, 0.1), (0.09, 0.31), (hi / 2, 10 * hi)]:
+        a2, b2 = max(a, lo), min(b, hi)
+        ref = quad_variance(psd, a2, b2, breaks) if a2 < b2 else 0.0
+        assert psd.variance(a, b) == pytest.approx(ref, rel=tol, abs=1e-18)
+    # the base class's own quadrature agrees (the derivation used for new subclasses)
+    assert rs.RoadPSD.variance(psd) == pytest.approx(psd.variance(), rel=1e-9)
+    assert psd.rms() == pytest.approx(math.sqrt(psd.variance()))
+    assert psd.variance(hi, lo) == 0.0
+
+
+def test_iso_variance_closed_form_value():
+    # int_{n1}^{n2} C n^-2 dn = C (1/n1 - 1/n2), C = gd0 n0^2
+    p = rs.ISO8608("C")
+    assert p.variance() == pytest.approx(256e-6 * 0.01 * (1 / 0.011 - 1 / 2.83), rel=1e-14)
+    assert rs.ISO8608("C", n_min=0.0).variance() == math.inf
+
+
+def test_two_slope_matches_iso_when_slopes_equal():
+    a = rs.TwoSlopePSD(gd0=2e-4, w1=2.0, w2=2.0)
+    b = rs.ISO8608(gd0=2e-4, w=2.0)
+    n = np.geomspace(0.011, 2.83, 50)
+    np.testing.assert_allclose(a(n), b(n), rtol=1e-14)
+    assert a.variance() == pytest.approx(b.variance(), rel=1e-14)
+    assert a.power_law() == pytest.approx(b.power_law())
+    two = rs.TwoSlopePSD(gd0=2e-4, w1=3.0, w2=1.5)
+    assert two.power_law() is None
+    assert two(0.05) == pytest.approx(2e-4 * 0.5**-3.0) and two(0.4) == pytest.approx(
+        2e-4 * 4.0**-1.5)
+
+
+# ----------------------------------------------------------------------------
+# TabulatedPSD interpolation
+# ----------------------------------------------------------------------------
+
+def test_tabulated_log_log_interpolation():
+    n = np.array([0.02, 0.1, 0.5, 2.0])
+    g = np.array([1e-3, 2e-4, 1e-5, 1e-6])
+    t = rs.TabulatedPSD(n, g, n_min=0.01, n_max=4.0)
+    np.testing.assert_allclose(t(n), g, rtol=1e-13)  # exact at the knots
+    # geometric midpoint of a segment -> geometric mean of the values (linear in log-log)
+    mid = np.sqrt(n[:-1] * n[1:])
+    np.testing.assert_allclose(t(mid), np.sqrt(g[:-1] * g[1:]), rtol=1e-13)
+    # extrapolation inside the band continues the end segments' slopes
+    s0 = math.log(g[1] / g[0]) / math.log(n[1] / n[0])
+    assert t(0.01) == pytest.approx(g[0] * (0.01 / 0.02) ** s0, rel=1e-13)
+    s1 = math.log(g[-1] / g[-2]) / math.log(n[-1] / n[-2])
+    assert t(4.0) == pytest.approx(g[-1] * 2.0**s1, rel=1e-13)
+    assert t(4.1) == 0.0 and t(0.009) == 0.0
+    # a table sampled from a power law reproduces it everywhere
+    iso = rs.ISO8608("D")
+    nt = np.geomspace(0.011, 2.83, 7)
+    tab = rs.TabulatedPSD(nt, iso(nt))
+    nn = np.geomspace(0.011, 2.83, 101)
+    np.testing.assert_allclose(tab(nn), iso(nn), rtol=1e-12)
+    assert tab.variance() == pytest.approx(iso.variance(), rel=1e-12)
+
+
+def test_to_dict_round_trip_and_with_band():
+    for p in (rs.ISO8608("E", w=2.2), rs.TwoSlopePSD(road_class="A"),
+              rs.TabulatedPSD([0.1, 1.0], [1e-5, 1e-7])):
+        q = rs.psd_from_dict(p.to_dict())
+        assert q == p and type(q) is type(p)
+        r = p.with_band(0.2, 0.8)
+        assert r.band == (0.2, 0.8)
+        assert r(0.5) == pytest.approx(p(0.5)) and r(0.1) == 0.0
+
+
+# ----------------------------------------------------------------------------
+# estimate_psd and classify
+# ----------------------------------------------------------------------------
+
+def test_estimate_psd_integrates_to_variance_of_a_sinusoid():
+    # a cos(2 pi f x) with an integer number of cycles per Hann segment: the one-sided
+    # Welch density integrates exactly to a^2 / 2 (Hann-weighted mean of cos^2 = 1/2)
+    dx, nper = 0.05, 1024
+    x = np.arange(8 * nper) * dx
+    f = 40 / (nper * dx)
+    z = 0.003 * np.cos(2 * np.pi * f * x + 0.4)
+    n, gd = rs.estimate_psd(x, z, nperseg=nper, detrend=False)
+    assert np.sum(gd) * (n[1] - n[0]) == pytest.approx(0.003**2 / 2, rel=1e-9)
+    assert n[np.argmax(gd)] == pytest.approx(f)
+    # and detrending does not change a zero-mean whole-cycle sinusoid much
+    n2, gd2 = rs.estimate_psd(x, z, nperseg=nper)
+    assert np.sum(gd2) * (n2[1] - n2[0]) == pytest.approx(0.003**2 / 2, rel=1e-3)
+
+
+def test_estimate_psd_white_noise_level(rng):
+    # white noise of variance s2 sampled at dx: one-sided level 2 s2 dx, integral s2.
+    # Welch average of K = 2*64 - 1 = 127 Hann segments, 513 bins: the integral has
+    # relative std ~ sqrt(2/N) = 0.4 % (N = 2^17 samples); 5 sigma = 2 %
+    dx, s = 0.1, 0.002
+    z = rng.normal(0.0, s, 2**17)
+    x = np.arange(z.size) * dx
+    n, gd = rs.estimate_psd(x, z, nperseg=1024, detrend=False)
+    assert np.sum(gd) * (n[1] - n[0]) == pytest.approx(s**2, rel=0.02)
+    assert np.median(gd) == pytest.approx(2 * s**2 * dx, rel=0.05)  # median of 512 bins
+
+
+def test_classify_an_exact_power_law_record():
+    # a deterministic record with the exact w = 2.4 spectrum in every bin (unit-modulus
+    # random phases on a grid of whole cycles): classify recovers gd0 and w
+    gd0, w, dx, nx = 3e-4, 2.4, 0.05, 2**16
+    df = 1 / (nx * dx)
+    n = np.arange(1, nx // 2) * df
+    gd = gd0 * (n / 0.1) ** -w
+    rng = np.random.default_rng(4)
+    coef = np.sqrt(2 * gd * df) * np.exp(2j * np.pi * rng.random(n.size))
+    spec = np.concatenate([[0], coef / 2, [0]])
+    z = np.fft.irfft(spec, n=nx, norm="forward")
+    c = rs.classify(np.arange(nx) * dx, z)
+    assert c.w == pytest.approx(w, abs=0.05)  # Hann leakage of a steep spectrum ~ 1 %
+    assert c.gd0 == pytest.approx(gd0, rel=0.05)
+    assert c.road_class == rs.iso_class(gd0) == "C"
+    assert c.psd().gd0 == c.gd0
+    _nb, gb = octave_average(np.array([0.1, 0.1001, 0.2]), np.array([1.0, 3.0, 5.0]))
+    np.testing.assert_allclose(gb, [2.0, 5.0])
+
+
+# ----------------------------------------------------------------------------
+# Bad input
+# ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("make,match", [
+    (lambda: rs.ISO8608("Z"), "road_class must be one of A, B"),
+    (lambda: rs.ISO8608("C", gd0=1e-4), "give exactly one of road_class"),
+    (lambda: rs.ISO8608(), "give exactly one of road_class"),
+    (lambda: rs.ISO8608("C", w=1.0), "w must be > 1"),
+    (lambda: rs.ISO8608("C", w=0.5), "w must be > 1"),
+    (lambda: rs.ISO8608(gd0=-1e-4), "gd0 must be > 0"),
+    (lambda: rs.ISO8608("C", n_min=0.5, n_max=0.5), "n_min must be < n_max"),
+    (lambda: rs.ISO8608("C", n_min=3.0), "n_min must be < n_max"),
+    (lambda: rs.ISO8608("C", n_min=-0.1), "n_min must be >= 0"),
+    (lambda: rs.ISO8608("C", n_max=math.nan), "n_max must be a finite"),
+    (lambda: rs.TwoSlopePSD(), "give exactly one of road_class"),
+    (lambda: rs.TwoSlopePSD(road_class="C", n_min=1.0, n_max=0.1), "n_min must be < n_max"),
+    (lambda: rs.TabulatedPSD([0.1, 0.05], [1e-5, 1e-6]), "n must be strictly increasing"),
+    (lambda: rs.TabulatedPSD([0.1, 0.2], [1e-5, -1e-6]), "gd must be positive"),
+    (lambda: rs.TabulatedPSD([0.1], [1e-5]), "same length >= 2"),
+    (lambda: rs.psd_from_dict({"type": "Foo"}), "type must be one of"),
+])
+def test_bad_spectrum_input(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_bad_estimate_input():
+    x = np.arange(100) * 0.1
+    z = np.zeros(100)
+    with pytest.raises(ValueError, match="x must be strictly increasing"):
+        rs.estimate_psd(x[::-1], z)
+    xb = x.copy()
+    xb[50] += 0.03
+    with pytest.raises(ValueError, match="x must be uniformly spaced"):
+        rs.estimate_psd(xb, z)
+    with pytest.raises(ValueError, match="same shape"):
+        rs.estimate_psd(x, z[:-1])
+    with pytest.raises(ValueError, match="at least 16 samples"):
+        rs.estimate_psd(x[:8], z[:8])
+    with pytest.raises(ValueError, match="nperseg must be an integer"):
+        rs.estimate_psd(x, z, nperseg=4)
+    with pytest.raises(ValueError, match="detrend must be"):
+        rs.estimate_psd(x, z, detrend="quadratic")
+    with pytest.raises(ValueError, match="finite"):
+        rs.estimate_psd(x, np.full(100, np.nan))
+    with pytest.raises(ValueError, match="too short or too coarse to classify"):
+        rs.classify(np.arange(32) * 0.1, np.sin(np.arange(32.0)))
