@@ -248,7 +248,7 @@ def _parse_csv(p: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], np.ndarr
     if any(not c for c in names) or len(set(names)) != len(names):
         raise ValueError(f"{p}: line {header_line}: header must be distinct non-empty column "
                          f"names separated by commas; got {lines[i]!r}")
-    rows = [(k + 1, ln) for k, ln in enumerate(lines[i + 1:], start=i)
+    rows = [(k, ln) for k, ln in enumerate(lines[i + 1:], start=i + 2)  # 1-based numbers
             if ln.strip() and not ln.lstrip().startswith("#")]
     if not rows:
         raise ValueError(f"{p}: no data rows after the header on line {header_line}")
