@@ -198,3 +198,117 @@ def plot_profile_summary(profile: Profile, fig: Figure | None = None) -> Figure:
     axes[1].set_title(f"fitted: class {c.road_class}, Gd(n0) = {c.gd0 * 1e6:.4g}e-6 m$^3$, "
                       f"w = {c.w:.3g}", fontsize="medium")
     return fig
+
+
+# ----------------------------------------------------------------------------
+# 2D surfaces (roadsurf.surface.Surface)
+# ----------------------------------------------------------------------------
+
+def plot_surface(surface: Surface, ax: Axes | None = None, offsets: Any = None,
+                 cmap: str = "RdBu_r") -> Axes:
+    """Plan view of a surface: heights (mm) over x (m, horizontal) and y (m).
+
+    A diverging colour map symmetric about 0 with a colour bar; optional
+    wheel-track lines at the lateral ``offsets`` (m).
+
+    Parameters
+    ----------
+    surface : Surface
+        The surface, ``z`` of shape (ny, nx).
+    ax : matplotlib Axes, optional
+        Axes to draw into (new figure if None).
+    offsets : array_like, optional
+        Lateral positions (m) drawn as dashed lines.
+    cmap : str
+        Matplotlib colour map.
+
+    Returns
+    -------
+    Axes
+    """
+    if ax is None:
+        _, ax = new_figure(figsize=(9.0, 3.5))
+    zmm = np.asarray(surface.z) * 1e3
+    lim = float(np.max(np.abs(zmm))) or 1.0
+    im = ax.imshow(zmm, origin="lower", aspect="auto", cmap=cmap, vmin=-lim, vmax=lim,
+                   interpolation="nearest",
+                   extent=(surface.x[0], surface.x[-1], surface.y[0], surface.y[-1]))
+    ax.figure.colorbar(im, ax=ax, label="z (mm)", pad=0.01)
+    for y in np.atleast_1d(offsets if offsets is not None else []):
+        ax.axhline(float(y), color="k", ls="--", lw=0.8)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m, left +)")
+    bits = []
+    if surface.psd is not None:
+        cls = getattr(surface.psd, "road_class", None)
+        bits.append(f"ISO 8608 class {cls}" if cls else type(surface.psd).__name__)
+    if surface.method:
+        bits.append(f"method {surface.method}")
+    bits.append(f"rms {surface.rms() * 1e3:.3g} mm")
+    ax.set_title(", ".join(bits), fontsize="medium")
+    return ax
+
+
+def plot_surface_psd(surface: Surface, offsets: Any = None, ax: Axes | None = None,
+                     bands: bool = True) -> Axes:
+    """Welch PSDs of lines of a surface against the target line PSD.
+
+    The lines at the lateral ``offsets`` (default: the centre line) are taken
+    with :meth:`Surface.track`; with a target spectrum, both ``Gd`` on its
+    band and the isotropic surface's line PSD below ``n_min`` (the leakage,
+    :meth:`~roadsurf.isotropic.IsotropicSpectrum.line_psd`) are drawn.
+
+    Parameters
+    ----------
+    surface : Surface
+        The surface.
+    offsets : array_like, optional
+        Lateral positions of the lines, m (within the surface).
+    ax : matplotlib Axes, optional
+        Axes to draw into (new figure if None).
+    bands : bool
+        Shade the ISO 8608 class bands.
+
+    Returns
+    -------
+    Axes
+    """
+    if ax is None:
+        _, ax = new_figure()
+    ys = np.atleast_1d(np.asarray([0.0] if offsets is None else offsets, dtype=float))
+    first = True
+    for y in ys:
+        n, gd = surface.track(float(y)).estimate_psd()
+        if first:
+            plot_psd(n, gd, target=surface.psd, ax=ax, bands=bands, label=f"line y = {y:g} m")
+            first = False
+        else:
+            keep = (n > 0) & (gd > 0)
+            ax.loglog(n[keep], gd[keep], lw=0.8, label=f"line y = {y:g} m")
+    if surface.psd is not None and surface.psd.bounded:
+        from .isotropic import isotropic_spectrum
+
+        iso = isotropic_spectrum(surface.psd)
+        nl = np.geomspace(surface.psd.n_min / 1.25, surface.psd.n_min, 24)
+        ax.loglog(nl, iso.line_psd(nl), "k:", lw=1.2, label="line PSD below n_min (leakage)")
+    ax.legend(loc="lower left", fontsize="small")
+    return ax
+
+
+def plot_surface_summary(surface: Surface, offsets: Any = None,
+                         fig: Figure | None = None) -> Figure:
+    """Two panels: plan view with colour bar (top) and line PSDs vs target (bottom)."""
+    if fig is None:
+        fig, _ = new_figure(2, 1, figsize=(9.0, 8.0), height_ratios=(1.0, 1.3))
+        axes = fig.axes
+    else:
+        axes = fig.subplots(2, 1)
+    plot_surface(surface, ax=axes[0], offsets=offsets)
+    plot_surface_psd(surface, offsets=offsets, ax=axes[1])
+    return fig
+
+
+__all__ += ["plot_surface", "plot_surface_psd", "plot_surface_summary"]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .surface import Surface

@@ -71,6 +71,7 @@ positions centred on 0: ``y = (j - (ny - 1)/2) dy``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,8 +89,13 @@ __all__ = [
     "DEFAULT_MODES",
     "DEFAULT_PAD",
     "METHODS",
+    "FFTPlan",
+    "Modes",
     "Surface",
     "cell_variances",
+    "evaluate_modes",
+    "fft_plan",
+    "fft_synthesize",
     "random_modes",
     "surface",
     "surface_at",
@@ -422,65 +428,182 @@ def cell_variances(iso: IsotropicSpectrum, k1_edges: Any, k2_edges: Any) -> np.n
                 val = np.interp(np.log(kk), lk, g) / np.sqrt((n_max - kk) * (n_max + kk))
                 acc += gw[p] * gw[q] * val
         out[jj, ii] = acc * d1[ii] * d2[jj]
-    # exact cell integrals: per column, contiguous runs of special rows
-    for i in np.flatnonzero(special.any(axis=0)):
-        rows = np.flatnonzero(special[:, i])
+    # exact cell integrals on blocks of 16 columns x contiguous runs of special rows
+    # (few calls: the per-call overhead of cell_integral dominates otherwise)
+    cols = np.flatnonzero(special.any(axis=0))
+    for c0 in range(0, cols.size, 16):
+        blk = cols[c0:c0 + 16]
+        i0, i1 = int(blk[0]), int(blk[-1]) + 1
+        rows = np.flatnonzero(special[:, i0:i1].any(axis=1))
         breaks = np.flatnonzero(np.diff(rows) > 1)
         starts = np.concatenate([[0], breaks + 1])
         stops = np.concatenate([breaks + 1, [rows.size]])
         for s0, s1 in zip(starts, stops):
-            j0, j1 = rows[s0], rows[s1 - 1] + 1
-            out[j0:j1, i] = iso.cell_integral(e1[i:i + 2], e2[j0:j1 + 1])[:, 0]
+            j0, j1 = int(rows[s0]), int(rows[s1 - 1]) + 1
+            exact = iso.cell_integral(e1[i0:i1 + 1], e2[j0:j1 + 1])
+            sub = special[j0:j1, i0:i1]
+            out[j0:j1, i0:i1][sub] = exact[sub]
     return out
 
 
-def _fft_layout(iso: IsotropicSpectrum, nx: int, dx: float, width: float,
-                pad: float) -> tuple[int, float, float, int, int]:
-    """``(n_fft, Lx, Ly, i_max, j_max)`` of the padded FFT synthesis."""
+@dataclass(frozen=True, eq=False)
+class FFTPlan:
+    """Wavenumber grid and cell variances of the padded FFT synthesis.
+
+    Attributes
+    ----------
+    n_fft : int
+        Longitudinal FFT length; the longitudinal period is ``Lx = n_fft dx``.
+    nx : int
+        Samples kept along x.
+    dx : float
+        Longitudinal spacing, m.
+    lx, ly : float
+        Periods, m: ``Lx >= (nx - 1) dx + pad / n_min``, ``Ly = width + pad / n_min``.
+    width : float
+        Largest lateral extent ``y[-1] - y[0]`` the plan serves, m.
+    i_max, j_max : int
+        Cells ``k1 = i / Lx``, ``i = 0..i_max`` and ``k2 = j / Ly``, ``j = -j_max..j_max``.
+    var : ndarray, shape (2 j_max + 1, i_max + 1)
+        Cell variances ``integral_cell S2``, m^2 (read-only).
+    """
+
+    n_fft: int
+    nx: int
+    dx: float
+    lx: float
+    ly: float
+    i_max: int
+    j_max: int
+    width: float
+    var: np.ndarray = field(repr=False)
+
+    @property
+    def k1(self) -> np.ndarray:
+        """Longitudinal wavenumbers of the cells, shape (i_max + 1,), cycles/m."""
+        return np.arange(self.i_max + 1) / self.lx
+
+    @property
+    def k2(self) -> np.ndarray:
+        """Lateral wavenumbers of the cells, shape (2 j_max + 1,), cycles/m."""
+        return np.arange(-self.j_max, self.j_max + 1) / self.ly
+
+    def half_plane_variance(self) -> np.ndarray:
+        """Variance of each half-plane mode (``k`` and ``-k`` together), m^2.
+
+        Shape ``(2 j_max + 1, i_max + 1)``: ``2 var`` on ``i > 0`` and on
+        ``i = 0, j > 0``; 0 elsewhere. ``E[z(p) z(q)] = sum 2 var cos(2 pi k.(p - q))``.
+        """
+        v = 2.0 * self.var
+        v[: self.j_max + 1, 0] = 0.0
+        return v
+
+
+@functools.lru_cache(maxsize=8)
+def _fft_plan_cached(psd: RoadPSD, nx: int, dx: float, width: float, pad: float) -> FFTPlan:
+    iso = isotropic_spectrum(psd)
     n_min, n_max = iso.n_min, iso.n_max
     length = (nx - 1) * dx
     n_fft = sfft.next_fast_len(math.ceil((length + pad / n_min) / dx), real=True)
     while True:
         lx = n_fft * dx
         i_max = math.ceil(n_max * lx - 0.5)
-        if i_max < n_fft // 2:
+        if i_max <= n_fft // 2:
             break
         n_fft = sfft.next_fast_len(n_fft + 2, real=True)
     ly = width + pad / n_min
     j_max = math.ceil(n_max * ly - 0.5)
-    return n_fft, lx, ly, i_max, j_max
+    e1 = (np.arange(i_max + 2) - 0.5) / lx
+    e2 = (np.arange(-j_max, j_max + 2) - 0.5) / ly
+    var = cell_variances(iso, e1, e2)
+    var.setflags(write=False)
+    return FFTPlan(n_fft=n_fft, nx=nx, dx=dx, lx=lx, ly=ly, i_max=i_max, j_max=j_max,
+                   width=width, var=var)
 
 
-def _fft_surface(iso: IsotropicSpectrum, nx: int, dx: float, y: np.ndarray,
-                 rng: np.random.Generator, pad: float) -> np.ndarray:
+def fft_plan(psd: RoadPSD, nx: int, dx: float, width: float, pad: float = DEFAULT_PAD) -> FFTPlan:
+    """The padded FFT grid for ``nx`` samples at ``dx`` and lines spanning ``width``.
+
+    Cached (the 8 most recent plans), so ensembles of surfaces with the same
+    spectrum and sampling pay for the cell variances once.
+
+    Parameters
+    ----------
+    psd : RoadPSD
+        Band-limited spectrum.
+    nx : int
+        Number of longitudinal samples (>= 2).
+    dx : float
+        Longitudinal spacing, m (``<= 1/(2 n_max)``).
+    width : float
+        Lateral extent of the lines to synthesise, ``y[-1] - y[0]``, m (>= 0).
+    pad : float
+        Padding in units of ``1 / n_min`` (>= 1).
+
+    Returns
+    -------
+    FFTPlan
+    """
+    iso = _iso(psd)
+    if not (isinstance(nx, (int, np.integer)) and nx >= 2):
+        raise ValueError(f"nx must be an integer >= 2; got {nx!r}")
+    dx = check_positive("dx", dx)
+    width = check_positive("width", width, allow_zero=True)
+    return _fft_plan_cached(iso.psd, int(nx), dx, width, _check_pad(pad))
+
+
+def fft_synthesize(plan: FFTPlan, y: Any, rng: np.random.Generator) -> np.ndarray:
     """Heights ``(ny, nx)`` at ``x = i dx`` and lateral positions ``y`` (FFT method).
 
+    Parameters
+    ----------
+    plan : FFTPlan
+        From :func:`fft_plan`, with ``width >= y[-1] - y[0]``.
+    y : array_like, shape (ny,)
+        Increasing lateral positions, m.
+    rng : numpy.random.Generator
+        Randomness.
+
+    Returns
+    -------
+    ndarray, shape (ny, nx)
+        Heights, m.
+
+    Notes
+    -----
     Draw order (a contract): ``xi = rng.standard_normal((2, 2 j_max + 1, i_max + 1))``;
-    the coefficient of cell ``(k1_i, k2_j)`` is
-    ``sqrt(P_ij / 2) (xi[0] + 1j xi[1])`` on the half plane ``i > 0`` or
-    ``i = 0, j > 0`` (the other entries of ``xi`` are drawn and unused).
+    the coefficient of cell ``(k1_i, k2_j)`` is ``sqrt(var_ij / 2) (xi[0] + 1j xi[1])``
+    on the half plane ``i > 0`` or ``i = 0, j > 0`` and the surface is
+    ``2 Re sum c exp(2 pi i (k1 x + k2 (y - y_c)))``, ``y_c = (y[0] + y[-1]) / 2``
+    (the other entries of ``xi`` are drawn and unused).
     """
-    n_fft, lx, ly, i_max, j_max = _fft_layout(iso, nx, dx, float(y[-1] - y[0]), pad)
-    dk1, dk2 = 1.0 / lx, 1.0 / ly
-    e1 = (np.arange(i_max + 2) - 0.5) * dk1
-    e2 = (np.arange(-j_max, j_max + 2) - 0.5) * dk2
-    var = cell_variances(iso, e1, e2)                      # (n2, n1), m^2
+    ya = check_finite_array("y", y, ndim=1)
+    if ya.size == 0 or np.any(np.diff(ya) <= 0):
+        raise ValueError("y must be a non-empty strictly increasing array (m)")
+    if ya[-1] - ya[0] > plan.width * (1.0 + 1e-9) + 1e-12:
+        raise ValueError(f"y spans {ya[-1] - ya[0]:.6g} m, more than the plan's width "
+                         f"{plan.width:.6g} m (its lateral padding would be too small)")
+    n_fft, nx, i_max, j_max = plan.n_fft, plan.nx, plan.i_max, plan.j_max
     xi = rng.standard_normal((2, 2 * j_max + 1, i_max + 1))
-    coef = np.sqrt(0.5 * var) * (xi[0] + 1j * xi[1])
+    coef = np.sqrt(0.5 * plan.var) * (xi[0] + 1j * xi[1])
     coef[: j_max + 1, 0] = 0.0                             # keep one of k, -k on i = 0
-    del xi, var
-    k2 = np.arange(-j_max, j_max + 1) * dk2
-    y0 = 0.5 * (y[0] + y[-1])                             # phase origin: centre line
-    ny = y.size
+    del xi
+    k2 = plan.k2
+    yc = 0.5 * (ya[0] + ya[-1])                           # phase origin: centre line
+    ny = ya.size
     z = np.empty((ny, nx))
     nfreq = n_fft // 2 + 1
     block = max(1, min(ny, (1 << 21) // nfreq))
     for q0 in range(0, ny, block):
         q1 = min(ny, q0 + block)
-        e = np.exp(1j * _TWO_PI * np.outer(k2, y[q0:q1] - y0))   # (n2, nb)
+        e = np.exp(1j * _TWO_PI * np.outer(k2, ya[q0:q1] - yc))  # (n2, nb)
         b = coef.T @ e                                            # (n1, nb)
         spec = np.zeros((q1 - q0, nfreq), dtype=complex)
         spec[:, 1: i_max + 1] = n_fft * b[1:].T
+        if 2 * i_max == n_fft:
+            # Nyquist column (dx = 1/(2 n_max)): irfft weighs it once, and its sine
+            # part vanishes at the samples; 2 Re(b) (-1)^m is its exact sampled value
+            spec[:, i_max] = 2.0 * n_fft * b[i_max].real
         z[q0:q1] = sfft.irfft(spec, n=n_fft, axis=1)[:, :nx]
         z[q0:q1] += 2.0 * b[0].real[:, None]
     return z
@@ -830,8 +953,9 @@ def surface(psd: RoadPSD, length: float, width: float, dx: float, dy: float | No
             raise ValueError(f"n_modes applies to method='randomization' only; got "
                              f"n_modes={n_modes!r} with method='fft'")
         p = _check_pad(DEFAULT_PAD if pad is None else pad)
+        plan = fft_plan(psd, nx, dx, float(y[-1] - y[0]), p)
         rng, rec = _seed_record(seed)
-        z = _fft_surface(iso, nx, dx, y, rng, p)
+        z = fft_synthesize(plan, y, rng)
         meta["pad"] = p
     else:
         if pad is not None:
