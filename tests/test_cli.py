@@ -1,0 +1,209 @@
+"""End-to-end tests of the ``roadsurf`` command (in process and as the installed script)
+and of the reusable CLI builder."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import roadsurf as rs
+from roadsurf.cli import build_main, main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def cwd(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_profile_end_to_end(cwd, capsys):
+    code, out, err = run(capsys, "profile", "--class", "C", "--length", "200", "--dx", "0.05",
+                         "--seed", "1", "-o", "profile.csv", "--plot", "profile.png")
+    assert code == 0, err
+    assert err == ""
+    assert sorted(os.listdir(cwd)) == ["profile.csv", "profile.png"]
+    assert (cwd / "profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    p = rs.Profile.load(cwd / "profile.csv")
+    ref = rs.profile(rs.ISO8608("C"), 200.0, 0.05, seed=1)
+    assert np.array_equal(p.z, ref.z) and np.array_equal(p.x, ref.x)  # exact round trip
+    assert "ISO 8608 class C" in out and "4001 points" in out and "seed 1" in out
+    assert "wrote profile.csv" in out and "wrote profile.png" in out
+
+    code, out, err = run(capsys, "psd", "profile.csv", "--plot", "psd.png", "-o", "psd.csv")
+    assert code == 0, err
+    c = ref.classify()
+    assert out.splitlines()[0] == f"class {c.road_class}" == "class C"
+    assert f"gd0 {c.gd0:.6g} m^3" in out and f"w {c.w:.4f}" in out
+    assert (cwd / "psd.png").stat().st_size > 1000
+    n = rs.io.read_columns(cwd / "psd.csv", x_column="n_cpm")
+    np.testing.assert_allclose(n["gd_m3"], ref.estimate_psd()[1], rtol=1e-15)
+
+    for kind in ("summary", "profile", "psd"):
+        code, out, err = run(capsys, "plot", "profile.csv", "-o", f"re_{kind}.svg",
+                             "--kind", kind)
+        assert code == 0, err
+        assert (cwd / f"re_{kind}.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_profile_without_output_writes_nothing(cwd, capsys):
+    code, out, err = run(capsys, "profile", "--length", "50", "--dx", "0.1", "--seed", "2")
+    assert code == 0, err
+    assert os.listdir(cwd) == []
+    assert "rms" in out and "fitted: class" in out
+
+
+def test_readme_main_job(cwd, capsys):
+    code, out, err = run(capsys, "profile", "--plot", "profile.png")
+    assert code == 0, err
+    assert os.listdir(cwd) == ["profile.png"]
+    assert "ISO 8608 class C" in out and "200 m" in out
+
+
+@pytest.mark.parametrize("extra", [
+    ["--method", "harmonic", "--amplitudes", "rayleigh", "-o", "p.npz"],
+    ["--gd0", "1e-3", "--w", "2.5", "--n-min", "0.02", "--n-max", "2", "-o", "p.json"],
+    ["--method", "harmonic", "--harmonics", "64", "-o", "p.csv"],
+])
+def test_profile_options(cwd, capsys, extra):
+    code, _out, err = run(capsys, "profile", "--length", "40", "--dx", "0.1", "--seed", "5",
+                         *extra)
+    assert code == 0, err
+    p = rs.Profile.load(cwd / extra[-1])
+    assert p.nx == 401
+    if "--gd0" in extra:
+        assert p.psd == rs.ISO8608(gd0=1e-3, w=2.5, n_min=0.02, n_max=2.0)
+    else:
+        assert p.method == "harmonic"
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["profile", "--length", "-1"], "length must be > 0"),
+    (["profile", "--length", "inf"], "length must be finite"),
+    (["profile", "--dx", "0"], "dx must be > 0"),
+    (["profile", "--dx", "nan"], "dx must be a finite number"),
+    (["profile", "--dx", "0.5"], r"dx must be <= 1/\(2\*n_max\)"),
+    (["profile", "--class", "Z"], "road_class must be one of A, B"),
+    (["profile", "--w", "1"], "w must be > 1"),
+    (["profile", "--n-min", "3"], "n_min must be < n_max"),
+    (["profile", "--class", "C", "--gd0", "1e-4"], "give only one of --class or --gd0"),
+    (["profile", "--length", "abc"], "argument --length: invalid float value: 'abc'"),
+    (["profile", "--method", "spline"], "argument --method: invalid choice"),
+    (["profile", "--seed", "-3"], "seed must be a non-negative integer"),
+    (["profile", "-o", "nope/p.csv"], "-o/--output 'nope/p.csv': folder 'nope' does not exist"),
+    (["profile", "-o", "p.txt"], r"-o/--output must end with one of \.csv, \.npz, \.json"),
+    (["profile", "--plot", "fig"], "--plot needs a file suffix"),
+    (["profile", "-o", "a.csv", "--plot", "a.csv"], "must be different files"),
+    (["profile", "--method", "fft", "--harmonics", "8"], "n_harmonics applies to method"),
+    (["psd", "missing.csv"], "No such file or directory: 'missing.csv'"),
+    (["psd", "bad.csv"], "bad.csv: line 4: column 'x_m' must be uniformly spaced"),
+    (["psd", "bad.csv", "--plot", "nope/x.png"], "folder 'nope' does not exist"),
+    (["plot", "bad.csv", "-o", "x.png"], "line 4: column 'x_m' must be uniformly spaced"),
+    (["frobnicate"], "invalid choice: 'frobnicate'"),
+    (["profile", "--bogus"], "unrecognized arguments: --bogus"),
+])
+def test_bad_input_one_line_exit_2_no_file(cwd, capsys, argv, match):
+    import re
+
+    (cwd / "bad.csv").write_text("x_m,z_m\n0,0\n0.1,0\n0.25,0\n0.3,0\n")
+    before = sorted(os.listdir(cwd))
+    code, _out, err = run(capsys, *argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("roadsurf: error: ")
+    assert re.search(match, lines[0]), lines[0]
+    assert "Traceback" not in err
+    assert sorted(os.listdir(cwd)) == before  # no output, no temp file
+
+
+def test_failure_during_writing_leaves_no_file(cwd, capsys, monkeypatch):
+    import roadsurf.plot
+
+    def broken(*a, **k):
+        raise ValueError("renderer exploded")
+
+    monkeypatch.setattr(roadsurf.plot, "save_figure", broken)
+    code, _out, err = run(capsys, "profile", "--length", "20", "--dx", "0.1", "-o", "p.csv",
+                         "--plot", "p.png")
+    assert code == 2 and err.strip() == "roadsurf: error: renderer exploded"
+    assert os.listdir(cwd) == []  # the CSV, written first, was not kept either
+
+
+def test_help_and_version(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and "example:" in out and "roadsurf profile --class C" in out
+    for cmd in ("profile", "psd", "plot"):
+        code, out, _ = run(capsys, cmd, "--help")
+        assert code == 0 and "example:" in out and f"roadsurf {cmd}" in out
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and out.startswith("roadsurf ")
+    code, _, err = run(capsys)
+    assert code == 2 and "usage: roadsurf" in err
+
+
+def test_build_main_reusable(tmp_path, monkeypatch, capsys):
+    """The builder the ``vbi`` command uses: discovery, ValueError/OSError -> one line, exit 2."""
+    pkg = tmp_path / "fake_cmds"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "_private.py").write_text("raise RuntimeError('must not be imported')\n")
+    (pkg / "hello.py").write_text(textwrap.dedent('''
+        NAME = "hello"
+        HELP = "Say hello.\\n\\nexample:\\n  fake hello --name Ada"
+        def register(p):
+            p.add_argument("--name", default="world")
+            p.add_argument("--fail", choices=["value", "os", "other"])
+        def run(args):
+            if args.fail == "value":
+                raise ValueError("name must be\\n  short")
+            if args.fail == "os":
+                open("/nonexistent/dir/file")
+            if args.fail == "other":
+                raise KeyError("bug")
+            print("hello", args.name)
+            return 0
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    fake = build_main("fake", "fake_cmds", "Fake tool.\n\nexample:\n  fake hello")
+    assert fake(["hello", "--name", "Ada"]) == 0
+    assert capsys.readouterr().out == "hello Ada\n"
+    assert fake(["hello", "--fail", "value"]) == 2
+    assert capsys.readouterr().err == "fake: error: name must be short\n"
+    assert fake(["hello", "--fail", "os"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("fake: error: ") and "/nonexistent/dir/file" in err
+    with pytest.raises(KeyError):  # a programming error is NOT hidden
+        fake(["hello", "--fail", "other"])
+    (pkg / "broken.py").write_text("NAME = 'broken'\n")
+    assert fake(["hello"]) == 2
+    assert "must define NAME, HELP, register and run; missing HELP, register, run" in \
+        capsys.readouterr().err
+
+
+def test_installed_script_subprocess(tmp_path):
+    exe = shutil.which("roadsurf")
+    cmd = [exe] if exe else [sys.executable, "-m", "roadsurf.cli"]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    r = subprocess.run([*cmd, "profile", "--class", "B", "--length", "60", "--dx", "0.1",
+                        "--seed", "3", "-o", "p.npz"], cwd=tmp_path, capture_output=True,
+                       text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    p = rs.Profile.load(tmp_path / "p.npz")
+    assert np.array_equal(p.z, rs.profile(rs.ISO8608("B"), 60.0, 0.1, seed=3).z)
+    r = subprocess.run([*cmd, "profile", "--dx", "1", "-o", "q.csv"], cwd=tmp_path,
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("roadsurf: error: dx must be")
+    assert not (tmp_path / "q.csv").exists()
