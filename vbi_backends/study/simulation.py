@@ -6,8 +6,8 @@ For a task ``(sample, speed, description, backend)``:
    vehicle by ``vbi_backends.vehicles.<type>(**[vehicle])`` (``lane_offset``
    removed); both are cached per worker process (they do not depend on the task);
 2. the road: :func:`roadsurf.tracks` of the study spectrum, one track per
-   distinct lateral wheel path of the FULL vehicle (``lane_offset + y`` of every
-   wheel, ascending), over ``approach + deck length + vehicle length + 2 m``
+   distinct lateral wheel path of the FULL vehicle (where its wheels read the
+   road, ``lane_offset + y``, ascending), over ``approach + deck length + vehicle length + 2 m``
    with step ``dx``, ``coherence = description`` and
    ``seed = SeedSequence(study_seed, spawn_key=(sample,))``. The road length and
    the paths do not depend on the speed or the backend, so one sample is one
@@ -99,10 +99,15 @@ def build_vehicle(study: Study) -> tuple[Any, float]:
 
 
 def wheel_paths(vehicle: Any, lane_offset: float) -> np.ndarray:
-    """Distinct lateral wheel paths of ``vehicle`` at ``lane_offset``, ascending, m."""
-    ys = [lane_offset + float(y) for y in vehicle.wheel_y]
-    for road_y in vehicle.wheel_road_y:
-        ys.extend(lane_offset + float(y) for y in road_y)
+    """Distinct lateral paths (m, ascending) where the wheels of ``vehicle`` read the road.
+
+    A wheel reads the road at ``lane_offset + wheel_road_y`` (the positions it
+    averages: both sides of a lumped planar axle), or at its contact point.
+    """
+    ys: list[float] = []
+    for j, road_y in enumerate(vehicle.wheel_road_y):
+        pts = road_y if len(road_y) else (vehicle.wheel_y[j],)
+        ys.extend(lane_offset + float(y) for y in pts)
     return np.unique(np.round(np.asarray(ys), 12))
 
 

@@ -1,0 +1,124 @@
+"""The real task: bridge, vehicle, paired wheel tracks, Scenario, metrics.
+
+The task is checked against the documented recipe written out by hand (the
+public roadsurf / vbi_backends calls), and the pairing of roads across
+descriptions, speeds and backends is checked on the generated tracks.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+import roadsurf as rs
+import vbi_backends as vbi
+from vbi_backends.study import Study, StudyError, run_study, simulate_task
+from vbi_backends.study.simulation import check_models, road_for, wheel_paths
+
+REAL = {
+    "study": {"name": "real", "seed": 99, "samples": 2},
+    "grid": {"speeds": [15.0, 25.0], "descriptions": ["identical", "independent", "isotropic"],
+             "backends": ["planar", "vertical"]},
+    "road": {"class": "C", "dx": 0.1, "approach": 10.0},
+    "bridge": {"type": "beam", "spans": [20.0], "EI": 3.0e10, "mass_per_length": 15000.0,
+               "n_elements": 10, "damping": 0.02},
+    "vehicle": {"type": "h20_44", "lane_offset": 0.25},
+}
+
+
+def real(**changes) -> Study:
+    d = copy.deepcopy(REAL)
+    for k, v in changes.items():
+        d[k] = v
+    return Study.from_dict(d)
+
+
+def test_wheel_paths_of_the_h20_44():
+    v = vbi.vehicles.h20_44()
+    np.testing.assert_allclose(wheel_paths(v, 0.25), [0.25 - 0.915, 0.25 + 0.915])
+    np.testing.assert_allclose(wheel_paths(v.planar(), 0.0), [-0.915, 0.915])
+
+
+def test_roads_are_paired_across_descriptions_speeds_and_backends():
+    st = real()
+    br = vbi.bridges.beam(spans=[20.0], EI=3.0e10, mass_per_length=15000.0, n_elements=10)
+    veh = vbi.vehicles.h20_44()
+    tasks = st.tasks()
+    roads = {t.key: road_for(st, t, br, veh, 0.25) for t in tasks}
+    for t in tasks:
+        z = roads[t.key].z
+        same_sample = [u for u in tasks if u.sample == t.sample]
+        for u in same_sample:
+            # track 0 is the same profile for every description (roadsurf pairing contract)
+            np.testing.assert_array_equal(roads[u.key].z[0], z[0])
+            if u.description == t.description:            # other speed / backend: same road
+                np.testing.assert_array_equal(roads[u.key].z, z)
+    a = roads["0|15.0|isotropic|planar"].z
+    b = roads["1|15.0|isotropic|planar"].z
+    assert not np.array_equal(a, b)
+    ident = roads["0|15.0|identical|planar"].z
+    np.testing.assert_array_equal(ident[0], ident[1])
+
+
+def test_simulate_task_equals_the_documented_recipe():
+    st = real()
+    task = st.tasks()[5]          # sample 0, 25 m/s, isotropic... (grid order)
+    got = simulate_task(st, task)
+    # The recipe of docs/studies.md, written out with the public API:
+    br = vbi.bridges.beam(spans=[20.0], EI=3.0e10, mass_per_length=15000.0, n_elements=10,
+                          damping=0.02)
+    veh = vbi.vehicles.h20_44()
+    ss = np.random.SeedSequence(99, spawn_key=(task.sample,))
+    tr = rs.tracks(rs.ISO8608("C"), [0.25 - 0.915, 0.25 + 0.915],
+                   length=10.0 + 20.0 + veh.length + 2.0, dx=0.1,
+                   coherence=task.description, seed=ss)
+    sc = vbi.Scenario(bridge=br, vehicle=veh, speed=task.speed, lane_offset=0.25, road=tr,
+                      approach=10.0)
+    res = vbi.simulate(sc, backend=task.backend)
+    expected = {
+        "daf_deflection": res.daf("deflection"),
+        "daf_moment": res.daf("moment"),
+        "max_contact_force": float(res.contact_force.max()),
+        "dlc": float(np.nanmax(res.dlc())),
+        "liftoff_count": float(res.liftoff().total),
+        "body_acc_rms": res.body_acceleration_rms(),
+        "body_acc_rms_wk": res.body_acceleration_rms(weighted=True),
+    }
+    assert got == expected                      # bit for bit
+    assert 1.0 < got["daf_deflection"] < 2.0    # a rough road amplifies the static response
+
+
+def test_extra_output_point_and_time_histories(tmp_path):
+    d = copy.deepcopy(REAL)
+    d["study"]["samples"] = 1
+    d["grid"] = {"speeds": [20.0], "descriptions": ["isotropic"], "backends": ["vertical"]}
+    d["outputs"] = {"quantities": ["daf_deflection"], "points": ["midspan", 5.0],
+                    "time_histories": True}
+    st = Study.from_dict(d)
+    metrics, hist = simulate_task(st, st.tasks()[0])
+    assert set(metrics) == {"daf_deflection", "daf_deflection@5m"}
+    assert metrics["daf_deflection@5m"] != metrics["daf_deflection"]
+    assert hist["contact_force"].shape[0] == hist["t"].size   # (nt, wheels of the model)
+    r = run_study(st, tmp_path, workers=1, progress=False, figures=False)
+    assert r.n_ok == 1 and list(tmp_path.glob("histories/*.npz"))
+
+
+@pytest.mark.parametrize(("changes", "match"), [
+    ({"backend_options": {"planar": {"warp": 9}}}, r"backend_options.planar.*warp"),
+    ({"bridge": {"type": "tower"}}, r"\[bridge\] type must be one of"),
+    ({"bridge": {"type": "beam", "spanz": [20.0]}}, r"\[bridge\] \(beam\)"),
+    ({"vehicle": {"type": "bicycle"}}, r"\[vehicle\] type must be one of"),
+    ({"road": {"class": "C", "approach": 1.0}}, "approach must be >= the vehicle length"),
+    ({"road": {"class": "C", "dx": 0.5}}, "dx must be <= 1/"),
+    ({"scenario": {"dt": 1.0}}, "dt=1 s is too coarse"),
+    ({"bumps": [{"x": 5.0, "height": 0.02}]}, r"bumps\[0\]"),
+])
+def test_models_are_checked_before_anything_runs(tmp_path, changes, match):
+    st = real(**changes)
+    with pytest.raises(StudyError, match=match):
+        check_models(st)
+    with pytest.raises(StudyError, match=match):
+        run_study(st, tmp_path / "out", workers=1)
+    assert not (tmp_path / "out").exists()

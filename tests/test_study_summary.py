@@ -1,0 +1,117 @@
+"""Summary statistics and paired confidence intervals, against numpy/scipy computations."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from vbi_backends.study import Study, paired_difference, run_study
+from vbi_backends.study.summary import read_csv
+
+SYNTH = {
+    "study": {"name": "synthetic", "seed": 3, "samples": 12},
+    "grid": {"speeds": [10.0, 30.0], "descriptions": ["identical", "independent", "isotropic"],
+             "backends": ["planar", "vertical"]},
+    "road": {"class": "C"},
+    "bridge": {"type": "beam", "spans": [25.0]},
+    "vehicle": {"type": "h20_44"},
+    "summary": {"reference": "isotropic", "confidence": 0.9, "percentiles": [5, 50, 95]},
+    "task": {"function": "vbi_backends.study.tasks:synthetic_task"},
+}
+
+
+def test_paired_difference_matches_the_textbook_formula():
+    rng = np.random.default_rng(1)
+    x = rng.normal(1.0, 0.2, 15)
+    y = x - 0.03 + rng.normal(0.0, 0.01, 15)
+    p = paired_difference(x, y, confidence=0.95)
+    d = x - y
+    half = stats.t.ppf(0.975, 14) * d.std(ddof=1) / math.sqrt(15)
+    assert p.n == 15
+    # same operations in the same order: equal to rounding (1e-15 relative)
+    np.testing.assert_allclose([p.mean, p.std, p.low, p.high],
+                               [d.mean(), d.std(ddof=1), d.mean() - half, d.mean() + half],
+                               rtol=1e-14)
+    # scipy's own t interval of the mean of d agrees too
+    lo, hi = stats.t.interval(0.95, 14, loc=d.mean(), scale=stats.sem(d))
+    np.testing.assert_allclose([p.low, p.high], [lo, hi], rtol=1e-12)
+
+
+def test_paired_difference_drops_nan_pairs_and_small_samples():
+    p = paired_difference([1.0, np.nan, 3.0, 4.0], [0.5, 1.0, np.nan, 3.0])
+    assert p.n == 2 and p.mean == pytest.approx(0.75)
+    one = paired_difference([1.0], [0.0])
+    assert one.n == 1 and one.mean == 1.0 and math.isnan(one.low)
+    none = paired_difference([np.nan], [0.0])
+    assert none.n == 0 and math.isnan(none.mean)
+    with pytest.raises(ValueError, match="confidence must be in"):
+        paired_difference([1.0, 2.0], [1.0, 2.0], confidence=95)
+    with pytest.raises(ValueError, match="same length"):
+        paired_difference([1.0, 2.0], [1.0])
+
+
+def test_paired_interval_has_its_nominal_coverage():
+    """4000 replications of 8 correlated pairs: the 90 % interval covers the true
+    difference in 90 % of them; binomial standard error sqrt(0.9*0.1/4000) = 0.0047,
+    tolerance 4 standard errors."""
+    rng = np.random.default_rng(2024)
+    true = 0.05
+    n_rep, n = 4000, 8
+    common = rng.normal(0.0, 1.0, (n_rep, n))         # the shared random road
+    x = 1.0 + common + true + rng.normal(0.0, 0.1, (n_rep, n))
+    y = 1.0 + common + rng.normal(0.0, 0.1, (n_rep, n))
+    hits = 0
+    for i in range(n_rep):
+        p = paired_difference(x[i], y[i], confidence=0.9)
+        hits += p.low <= true <= p.high
+    assert abs(hits / n_rep - 0.9) < 4 * math.sqrt(0.9 * 0.1 / n_rep)
+
+
+def test_summary_csv_against_numpy(tmp_path):
+    st = Study.from_dict(copy.deepcopy(SYNTH))
+    run_study(st, tmp_path, workers=2, progress=False, figures=False)
+    mh, mrows = read_csv(tmp_path / "metrics.csv")
+    sh, srows = read_csv(tmp_path / "summary.csv")
+    names = mh[5:]
+    assert len(srows) == len(st.speeds) * len(st.descriptions) * len(st.backends) * len(names)
+    table = {}
+    for r in mrows:
+        for n, v in zip(names, r[5:]):
+            table[(int(r[0]), float(r[1]), r[2], r[3], n)] = float(v)
+    col = {h: i for i, h in enumerate(sh)}
+    t90 = stats.t.ppf(0.95, st.samples - 1)
+    for r in srows:
+        v, d, b, n = float(r[0]), r[1], r[2], r[3]
+        x = np.array([table[(i, v, d, b, n)] for i in range(st.samples)])
+        ref = np.array([table[(i, v, "isotropic", b, n)] for i in range(st.samples)])
+        got = {h: float(r[col[h]]) for h in ("mean", "std", "p5", "p50", "p95", "diff_mean",
+                                               "diff_std", "diff_low", "diff_high")}
+        assert int(r[col["n"]]) == int(r[col["n_pairs"]]) == st.samples
+        np.testing.assert_allclose(
+            [got["mean"], got["std"], got["p5"], got["p50"], got["p95"]],
+            [x.mean(), x.std(ddof=1), *np.percentile(x, [5, 50, 95])], rtol=1e-13)
+        dd = x - ref
+        half = t90 * dd.std(ddof=1) / math.sqrt(st.samples)
+        np.testing.assert_allclose(
+            [got["diff_mean"], got["diff_std"], got["diff_low"], got["diff_high"]],
+            [dd.mean(), dd.std(ddof=1), dd.mean() - half, dd.mean() + half],
+            rtol=1e-12, atol=1e-15)
+        if d == "isotropic":
+            assert got["diff_mean"] == 0.0 and got["diff_std"] == 0.0
+
+
+def test_pairing_makes_the_intervals_tight(tmp_path):
+    """The synthetic roads share their sample-to-sample scatter across descriptions
+    (like real paired roads), so the paired difference scatters far less than either
+    description: std(d) < 0.5 std(x) for the DAF."""
+    st = Study.from_dict(copy.deepcopy(SYNTH))
+    run_study(st, tmp_path, workers=1, progress=False, figures=False)
+    sh, srows = read_csv(tmp_path / "summary.csv")
+    col = {h: i for i, h in enumerate(sh)}
+    for r in srows:
+        if r[3] == "daf_deflection" and r[1] != "isotropic":
+            assert float(r[col["diff_std"]]) < 0.5 * float(r[col["std"]])
