@@ -312,3 +312,119 @@ __all__ += ["plot_surface", "plot_surface_psd", "plot_surface_summary"]
 
 if TYPE_CHECKING:  # pragma: no cover
     from .surface import Surface
+
+
+# ============================================================================
+# Coherence fits and wheel tracks (roadsurf.coherence, roadsurf.tracks)
+# ============================================================================
+
+__all__ += ["plot_coherence_fit", "plot_tracks"]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .coherence import CoherenceFit
+    from .tracks import Tracks
+
+
+def plot_coherence_fit(fit: CoherenceFit, ax: Axes | None = None) -> Axes:
+    """Fitted closed-form coherence (lines) vs the fitted data (dots), per separation.
+
+    Parameters
+    ----------
+    fit : CoherenceFit
+        Result of :func:`roadsurf.fit_coherence`.
+    ax : matplotlib Axes, optional
+        Axes to draw into (new figure if None).
+
+    Returns
+    -------
+    Axes
+        ``gamma`` against ``n`` (cycles/m, log axis), one colour per separation.
+    """
+    if ax is None:
+        _, ax = new_figure()
+    n_dense = np.geomspace(fit.n.min(), fit.n.max(), 400)
+    for i, b in enumerate(fit.b):
+        color = f"C{i % 10}"
+        ax.plot(fit.n, fit.target[i], ".", ms=2.5, color=color, alpha=0.6)
+        ax.plot(n_dense, fit(n_dense, b), "-", lw=1.0, color=color, label=f"b = {b:g} m")
+    ax.set_xscale("log")
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    ax.set_xlabel("spatial frequency n (cycles/m)")
+    ax.set_ylabel("coherence $\\gamma$ (not squared)")
+    vals = ", ".join(f"{k} = {v:.4g}" for k, v in fit.values.items())
+    ax.set_title(f"{fit.model}: {vals}; max |error| {fit.max_error:.3g}", fontsize="medium")
+    ax.grid(True, which="major", lw=0.3, alpha=0.6)
+    ax.legend(fontsize="small", title="dots: target, lines: fit", title_fontsize="small")
+    return ax
+
+
+def _tracks_target(t: Tracks, n: np.ndarray, b: float) -> np.ndarray | None:
+    """Target coherence of a Tracks object at separation ``b`` (None if unknown)."""
+    kind = t.coherence or ""
+    if kind == "identical":
+        return np.ones_like(n)
+    if kind == "independent":
+        return np.zeros_like(n)
+    if t.psd is None:
+        return None
+    if kind in ("isotropic", "surface"):
+        from .coherence import coherence
+
+        nn = np.clip(n, t.psd.n_min, t.psd.n_max)
+        return coherence(t.psd, nn, b)
+    if kind.startswith("fit:") and isinstance(t.meta.get("coherence_fit"), dict):
+        import json
+
+        from .coherence import CoherenceFit
+
+        return CoherenceFit.from_json(json.dumps(t.meta["coherence_fit"]))(n, b)
+    return None
+
+
+def plot_tracks(t: Tracks, fig: Figure | None = None) -> Figure:
+    """Two panels: the tracks (top) and the estimated coherence vs the target (bottom).
+
+    The coherence of track 0 with each other track (up to 4) is estimated with
+    :func:`roadsurf.estimate_coherence` (Welch, real part, NOT squared; shaded:
+    the pointwise 95 % band) and drawn against the target coherence of the
+    option the tracks were generated with (when known).
+
+    Returns
+    -------
+    Figure
+    """
+    if fig is None:
+        fig, _ = new_figure(2, 1, figsize=(7.0, 7.0))
+        axes = fig.axes
+    else:
+        axes = fig.subplots(2, 1)
+    for i in range(t.n_tracks):
+        axes[0].plot(t.x, t.z[i] * 1e3, lw=0.6, label=f"y = {t.y[i]:g} m")
+    axes[0].set_xlabel("x (m)")
+    axes[0].set_ylabel("z (mm)")
+    axes[0].legend(fontsize="small", ncol=min(t.n_tracks, 4))
+    axes[0].set_title(f"{t.n_tracks} tracks, coherence: {t.coherence}", fontsize="medium")
+    ax = axes[1]
+    ax.set_xscale("log")
+    if t.n_tracks >= 2 and t.nx >= 64:
+        hi = None if t.psd is None else t.psd.n_max
+        for j in range(1, min(t.n_tracks, 5)):
+            e = t.estimate_coherence(0, j)
+            sel = e.n >= 2 * e.n[0]
+            if hi is not None:
+                sel &= e.n <= hi
+            color = f"C{(j - 1) % 10}"
+            b = abs(float(t.y[j] - t.y[0]))
+            ax.fill_between(e.n[sel], e.lower[sel], e.upper[sel], color=color, alpha=0.2, lw=0)
+            ax.plot(e.n[sel], e.gamma[sel], lw=0.7, color=color, label=f"estimate, b = {b:g} m")
+            nt = np.geomspace(e.n[sel].min(), e.n[sel].max(), 300) if sel.any() else None
+            target = None if nt is None else _tracks_target(t, nt, b)
+            if target is not None:
+                ax.plot(nt, target, "--", lw=1.2, color=color, label=f"target, b = {b:g} m")
+        ax.legend(fontsize="small")
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    ax.set_ylim(-1.05, 1.05)
+    ax.set_xlabel("spatial frequency n (cycles/m)")
+    ax.set_ylabel("coherence $\\gamma$ (not squared)")
+    ax.grid(True, which="major", lw=0.3, alpha=0.6)
+    return fig
