@@ -334,7 +334,7 @@ def _f_rational(x: np.ndarray, r: np.ndarray, a: float = 1.0, p: float = 2.0,
 
 
 def _f_edge_matern(x: np.ndarray, r: np.ndarray, w: float = 2.0, c0: float = 1.0,
-                   c1: float = 1.0) -> np.ndarray:
+                   c1: float = 1.0, c2: float = 1.0) -> np.ndarray:
     x = np.abs(np.asarray(x, dtype=float))
     r = np.clip(np.asarray(r, dtype=float), 0.0, 1.0)
     x, r = np.broadcast_arrays(x, r)
@@ -345,7 +345,10 @@ def _f_edge_matern(x: np.ndarray, r: np.ndarray, w: float = 2.0, c0: float = 1.0
         q = np.sqrt((1.0 - ro) * (1.0 + ro))
         y = xo * q / ro              # 2 pi b sqrt(n_max^2 - n^2)
         out = np.array(out, dtype=float)
-        out[on] += ro**w * (c0 * special.j0(y) + c1 * w * ro * q / xo * special.j1(y))
+        j0 = special.j0(y)
+        t = ro * q / xo              # = 1 / (2 pi b n_max), the expansion parameter
+        out[on] += ro**w * (c0 * j0 + c1 * w * t * special.j1(y)
+                            - c2 * w * (w + 2.0) * t * t * j0)
     return out
 
 
@@ -389,7 +392,7 @@ def _guess_rational(g: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, fl
 
 
 def _guess_edge(g: np.ndarray, x: np.ndarray, r: np.ndarray) -> dict[str, float]:
-    return {"w": _guess_bessel(g, x, r)["w"], "c0": 1.0, "c1": 1.0}
+    return {"w": _guess_bessel(g, x, r)["w"], "c0": 1.0, "c1": 1.0, "c2": 1.0}
 
 
 _MODELS: dict[str, _ModelSpec] = {
@@ -417,13 +420,16 @@ _MODELS: dict[str, _ModelSpec] = {
          "q": {"value": 1.0, "min": 0.01, "max": 20.0}}, False, _guess_rational),
     "edge-matern": _ModelSpec(
         "edge-matern", _f_edge_matern,
-        "gamma = M_w(x) + r**w * (c0 J0(y) + c1 w r sqrt(1-r^2)/x J1(y)), "
-        "r = n/n_max, y = x sqrt(1-r^2)/r = 2 pi b sqrt(n_max^2 - n^2)",
-        "this project: two-term asymptotic expansion (in 1/(2 pi b n_max)) of the exact "
-        "band-limited correction to the Matern coherence; c0 = c1 = 1 in theory, fitted here",
+        "gamma = M_w(x) + r**w * (c0 J0(y) + c1 w t J1(y) - c2 w (w+2) t**2 J0(y)), "
+        "M_w = bessel model, r = n/n_max, t = r sqrt(1-r^2)/x = 1/(2 pi b n_max), "
+        "y = x sqrt(1-r^2)/r = 2 pi b sqrt(n_max^2 - n^2)",
+        "this project (docs/coherence.md): three-term asymptotic expansion, in "
+        "1/(2 pi b n_max), of the exact correction of a band-limited power law to the "
+        "Matern coherence; c0 = c1 = c2 = 1 in theory, fitted here",
         {"w": {"value": 2.0, "min": 0.2, "max": 8.0},
          "c0": {"value": 1.0, "min": -3.0, "max": 3.0},
-         "c1": {"value": 1.0, "min": -5.0, "max": 5.0}}, True, _guess_edge),
+         "c1": {"value": 1.0, "min": -5.0, "max": 5.0},
+         "c2": {"value": 1.0, "min": -10.0, "max": 10.0}}, True, _guess_edge),
 }
 
 
@@ -666,7 +672,8 @@ class CoherenceFit:
         """JSON text (model, parameters with stderr, fit data summary, source)."""
         d = {"type": "CoherenceFit", "model": self.model, "params": self.values,
              "stderr": self.stderr, "n_max": None if math.isinf(self.n_max) else self.n_max,
-             "max_error": self.max_error, "rms_error": self.rms_error,
+             "max_error": None if math.isnan(self.max_error) else self.max_error,
+             "rms_error": None if math.isnan(self.rms_error) else self.rms_error,
              "b": self.b.tolist(), "n": self.n.tolist(), "target": self.target.tolist(),
              "weights": None if self.weights is None else self.weights.tolist(),
              "formula": _MODELS[self.model].formula, "source": self.source,
@@ -694,7 +701,9 @@ class CoherenceFit:
             raise ValueError(f"text is not valid JSON: {exc}") from None
         if not isinstance(d, dict) or d.get("type") != "CoherenceFit":
             raise ValueError("text must be a CoherenceFit JSON document (type 'CoherenceFit')")
-        spec = get_model(d["model"])
+        if not isinstance(d.get("params"), dict):
+            raise ValueError("text: a CoherenceFit document needs a 'params' object")
+        spec = get_model(d.get("model"))
         pars = spec.make_params()
         for k, v in d["params"].items():
             if k not in pars:
@@ -703,13 +712,19 @@ class CoherenceFit:
             err = d.get("stderr", {}).get(k)
             pars[k].stderr = None if err is None else float(err)
         w = d.get("weights")
-        return cls(model=d["model"], params=pars,
-                   n_max=math.inf if d.get("n_max") is None else float(d["n_max"]),
-                   n=np.asarray(d["n"], float), b=np.asarray(d["b"], float),
-                   target=np.asarray(d["target"], float),
-                   weights=None if w is None else np.asarray(w, float),
-                   max_error=float(d["max_error"]), rms_error=float(d["rms_error"]),
-                   report=str(d.get("report", "")), source=dict(d.get("source", {})))
+        b = np.asarray(d.get("b", []), float)
+        n = np.asarray(d.get("n", []), float)
+        target = np.asarray(d.get("target", np.empty((b.size, 0))), float)
+        try:
+            return cls(model=d["model"], params=pars,
+                       n_max=math.inf if d.get("n_max") is None else float(d["n_max"]),
+                       n=n, b=b, target=target,
+                       weights=None if w is None else np.asarray(w, float),
+                       max_error=float(_or_nan(d.get("max_error"))),
+                       rms_error=float(_or_nan(d.get("rms_error"))),
+                       report=str(d.get("report", "")), source=dict(d.get("source", {})))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"text: invalid CoherenceFit document ({exc})") from None
 
     def plot(self, ax: Any = None) -> Any:
         """Fitted model vs target coherence, one curve per separation (matplotlib Axes)."""
@@ -721,6 +736,10 @@ class CoherenceFit:
         vals = ", ".join(f"{k}={v:.5g}" for k, v in self.values.items())
         return (f"CoherenceFit(model={self.model!r}, {vals}, max_error={self.max_error:.3g}, "
                 f"rms_error={self.rms_error:.3g})")
+
+
+def _or_nan(v: Any) -> Any:
+    return math.nan if v is None else v
 
 
 def _check_separations(b: Any) -> np.ndarray:

@@ -112,7 +112,7 @@ def test_models_registry():
     ("bessel", {"w": 2.37}),
     ("exp-power", {"a": 1.7, "p": 1.35}),
     ("rational", {"a": 3.1, "p": 1.6, "q": 2.4}),
-    ("edge-matern", {"w": 2.2, "c0": 0.9, "c1": 1.2}),
+    ("edge-matern", {"w": 2.2, "c0": 0.9, "c1": 1.2, "c2": 0.8}),
 ])
 def test_fit_recovers_parameters(name, true):
     """Synthetic, noise-free data from each model: the fit recovers the digits."""

@@ -254,3 +254,78 @@ def test_bad_input():
         tracks(PSD, OFF, 50.0, 0.5)
     with pytest.raises(ValueError, match="n_modes"):
         tracks(PSD, OFF, 50.0, DX, n_modes=10)
+
+
+# ----------------------------------------------------------------------------
+# CLI end to end
+# ----------------------------------------------------------------------------
+
+def test_cli_tracks_and_fit_end_to_end(tmp_path, capsys):
+    from roadsurf.cli import main
+
+    csv, png = tmp_path / "tracks.csv", tmp_path / "tracks.png"
+    rc = main(["tracks", "--class", "C", "--offsets", "-0.915,0.915", "--coherence",
+               "isotropic", "--length", "200", "--dx", "0.05", "--seed", "1", "-o", str(csv),
+               "--plot", str(png)])
+    assert rc == 0 and csv.is_file() and png.stat().st_size > 1000
+    t = read_tracks(csv)
+    np.testing.assert_array_equal(t.z[0], rs.profile(PSD, 200.0, 0.05, seed=1).z)
+    assert t.y.tolist() == [-0.915, 0.915]
+    fit_json, fit_png = tmp_path / "fit.json", tmp_path / "fit.png"
+    rc = main(["fit-coherence", "--class", "C", "--b", "0.5,1.83,3", "--model", "edge-matern",
+               "-o", str(fit_json), "--plot", str(fit_png)])
+    assert rc == 0 and fit_png.is_file()
+    fit = rs.CoherenceFit.from_json(fit_json)
+    assert fit.max_error <= 0.01 and fit.b.tolist() == [0.5, 1.83, 3.0]
+    out2 = tmp_path / "t2.npz"
+    assert main(["tracks", "--coherence", str(fit_json), "--seed", "2", "-o", str(out2)]) == 0
+    t2 = read_tracks(out2)
+    assert t2.coherence == "fit:edge-matern"
+    # measured pair (b from the file's offsets), fitted inside the recorded band
+    mj = tmp_path / "measured.json"
+    long_csv = tmp_path / "long.csv"
+    assert main(["tracks", "--length", "4000", "--dx", "0.1", "--seed", "3", "--amplitudes",
+                 "rayleigh", "-o", str(long_csv)]) == 0
+    assert main(["fit-coherence", "--measured", str(long_csv), "--model", "bessel",
+                 "-o", str(mj)]) == 0
+    mf = rs.CoherenceFit.from_json(mj)
+    assert mf.source["kind"] == "measured" and mf.b.tolist() == [1.83]
+    # isotropic tracks: the fitted Matern w is near the spectrum's w = 2; tolerance: 5
+    # standard errors + 0.3 for the band-edge oscillation an x-only model cannot follow
+    assert abs(mf.values["w"] - 2.0) < 5 * mf.params["w"].stderr + 0.3
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["tracks", "--offsets", "1,1"], "distinct"),
+    (["tracks", "--offsets", "0,nan"], "finite"),
+    (["tracks", "--coherence", "gaussian"], "--coherence must be one of"),
+    (["fit-coherence", "--b", "1.0", "--model", "nope"], "model must be one of"),
+    (["fit-coherence", "--b", "-1.0"], "finite positive"),
+    (["fit-coherence", "--b", "inf"], "finite positive"),
+])
+def test_cli_bad_input_exit_2_no_file(tmp_path, capsys, argv, match):
+    from roadsurf.cli import main
+
+    out = tmp_path / ("o.json" if argv[0] == "fit-coherence" else "o.csv")
+    png = tmp_path / "o.png"
+    assert main([*argv, "-o", str(out), "--plot", str(png)]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_measured_pair_bad_files(tmp_path, capsys):
+    from roadsurf.cli import main
+
+    ragged = tmp_path / "ragged.csv"
+    ragged.write_text("x_m,z0_m,z1_m\n" + "".join(
+        f"{i * 0.1},{math.sin(i)},{math.cos(i)}\n" for i in range(100)) + "10.0,0.1\n")
+    nonuni = tmp_path / "nonuniform.csv"
+    nonuni.write_text("x_m,z0_m,z1_m\n" + "".join(
+        f"{(i * 0.1) ** 1.1},{math.sin(i)},{math.cos(i)}\n" for i in range(100)))
+    for f in (ragged, nonuni):
+        out = tmp_path / "fit.json"
+        assert main(["fit-coherence", "--measured", str(f), "--b", "1.8", "-o", str(out)]) == 2
+        assert not out.exists()
+    assert "error" in capsys.readouterr().err

@@ -1,0 +1,121 @@
+"""``roadsurf fit-coherence``: fit a closed-form coherence model, save it as JSON."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..cli import atomic_paths, check_output_path
+from ..coherence import coherence_models, fit_coherence
+from .profile import spectrum_from_args
+
+NAME = "fit-coherence"
+HELP = """Fit a closed-form coherence model gamma(2 pi n b) by least squares.
+
+Either to the semi-analytical coherence of an isotropic ISO 8608 road
+(--class/--gd0/--w and the band) at the separations --b, or to the Welch
+coherence of a measured pair of parallel profiles (--measured FILE with
+columns x_m,z0_m,z1_m, e.g. written by 'roadsurf tracks'), weighted by its
+confidence. Prints the parameters and errors; writes the fit as JSON with -o
+(read it back with CoherenceFit.from_json, or pass it to
+'roadsurf tracks --coherence fit.json') and a figure with --plot.
+--list-models prints the registered models.
+
+example:
+  roadsurf fit-coherence --class C --b 0.5,1.83,3 --model edge-matern -o fit.json --plot fit.png
+  roadsurf fit-coherence --measured pair.csv --b 1.8 --model exp-power -o measured_fit.json
+"""
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    """Add the ``fit-coherence`` options."""
+    g = parser.add_argument_group("spectrum (semi-analytical fit)")
+    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
+                   help="ISO 8608 class (default C unless --gd0 is given)")
+    g.add_argument("--gd0", type=float, default=None, help="Gd(n0) in m^3 instead of a class")
+    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
+    g.add_argument("--n-min", type=float, default=0.011,
+                   help="lowest spatial frequency, cycles/m (default 0.011)")
+    g.add_argument("--n-max", type=float, default=2.83,
+                   help="highest spatial frequency, cycles/m (default 2.83)")
+    f = parser.add_argument_group("fit")
+    f.add_argument("--b", type=_floats, required=False, default=None,
+                   help="separation(s) in m, comma separated (required; one value with "
+                        "--measured, default there: the offsets in the file)")
+    f.add_argument("--model", default="edge-matern",
+                   help=f"model name: {', '.join(coherence_models())} (default edge-matern)")
+    f.add_argument("--measured", type=Path, default=None,
+                   help="fit the coherence of the pair z0_m, z1_m in this file instead")
+    f.add_argument("--nperseg", type=int, default=None,
+                   help="--measured: Welch segment length in samples")
+    f.add_argument("--list-models", action="store_true", help="list the models and exit")
+    o = parser.add_argument_group("output")
+    o.add_argument("-o", "--output", type=Path, default=None, help="fit file (.json)")
+    o.add_argument("--plot", type=Path, default=None, help="figure file (.png, .pdf, ...)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fit, print, write."""
+    if args.list_models:
+        for name, formula in coherence_models().items():
+            print(f"{name}: {formula}")
+        return 0
+    if args.output is not None:
+        check_output_path(args.output, "-o/--output")
+        if args.output.suffix.lower() != ".json":
+            raise ValueError(f"-o/--output must end with .json; got {str(args.output)!r}")
+    if args.plot is not None:
+        check_output_path(args.plot, "--plot")
+        if not args.plot.suffix:
+            raise ValueError(f"--plot needs a file suffix such as .png; got {str(args.plot)!r}")
+    if args.measured is not None:
+        from ..io import read_columns
+
+        c = read_columns(args.measured, required=("x_m", "z0_m", "z1_m"))
+        if args.b is None:
+            off = c.meta.get("offsets_m")
+            if not (isinstance(off, list) and len(off) >= 2):
+                raise ValueError(f"--b is required: {args.measured} has no offsets_m metadata")
+            b = [abs(float(off[1]) - float(off[0]))]
+        else:
+            b = args.b
+        # a generated pair records its spectrum: fit inside its band (no power outside)
+        band = None
+        if isinstance(c.meta.get("psd"), dict):
+            from ..psd import psd_from_dict
+
+            p = psd_from_dict(c.meta["psd"])
+            band = [p.n_min, p.n_max]
+        fit = fit_coherence(b=b, model=args.model, measured=(c["x_m"], c["z0_m"], c["z1_m"]),
+                            nperseg=args.nperseg, n=band)
+    else:
+        if args.b is None:
+            raise ValueError("--b is required: separation(s) in m, e.g. --b 0.5,1.83,3")
+        psd = spectrum_from_args(args)
+        fit = fit_coherence(psd, args.b, model=args.model)
+    with atomic_paths(args.output, args.plot) as (tmp_out, tmp_plot):
+        if tmp_out is not None:
+            tmp_out.write_text(fit.to_json() + "\n", encoding="utf-8")
+        if tmp_plot is not None:
+            from ..plot import plot_coherence_fit, save_figure
+
+            save_figure(plot_coherence_fit(fit).figure, tmp_plot)
+    print(repr(fit))
+    for k, v in fit.values.items():
+        err = fit.stderr[k]
+        print(f"  {k} = {v:.6g}" + ("" if err is None else f" +/- {err:.2g}"))
+    print(f"  max |error| {fit.max_error:.4g}, rms {fit.rms_error:.4g} over "
+          f"{fit.n.size} frequencies x {fit.b.size} separation(s)")
+    for p in (args.output, args.plot):
+        if p is not None:
+            print(f"wrote {p}")
+    return 0
+

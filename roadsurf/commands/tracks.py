@@ -1,0 +1,101 @@
+"""``roadsurf tracks``: parallel wheel-track profiles with a prescribed coherence."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+from ..cli import atomic_paths
+from ..profiles import AMPLITUDES
+from ..tracks import COHERENCE_OPTIONS, tracks
+from .profile import check_outputs, spectrum_from_args
+
+NAME = "tracks"
+HELP = """Generate parallel wheel-track profiles on one road with a prescribed coherence.
+
+--coherence: isotropic (semi-analytical, default), identical, independent,
+surface (lines of one randomization surface), or a fit file written by
+'roadsurf fit-coherence -o fit.json'. For one --seed, track 0 is the profile
+'roadsurf profile' gives with that seed (except for 'surface'). Writes
+columns x_m,z0_m,z1_m,... with the offsets in the header (-o .csv/.npz/.json)
+and a figure of the tracks and their estimated coherence vs the target (--plot).
+
+example:
+  roadsurf tracks --class C --offsets -0.915,0.915 --coherence isotropic --length 200 --dx 0.05 -o tracks.csv --plot tracks.png
+  roadsurf tracks --class B --offsets -0.9,0.9 --coherence fit.json --seed 3 -o t.npz
+"""  # noqa: E501
+
+# accept "-0.915,0.915" as a value (argparse would take it for an option on py3.11)
+_NEG_LIST = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.eE+-]*(,[-+]?[\d.eE+-]+)+$")
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}") from None
+
+
+def register(parser: argparse.ArgumentParser) -> None:
+    """Add the ``tracks`` options."""
+    parser._negative_number_matcher = _NEG_LIST  # see _NEG_LIST
+    g = parser.add_argument_group("spectrum")
+    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
+                   help="ISO 8608 class (default C unless --gd0 is given)")
+    g.add_argument("--gd0", type=float, default=None, help="Gd(n0) in m^3 instead of a class")
+    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
+    g.add_argument("--n-min", type=float, default=0.011,
+                   help="lowest spatial frequency, cycles/m (default 0.011)")
+    g.add_argument("--n-max", type=float, default=2.83,
+                   help="highest spatial frequency, cycles/m (default 2.83)")
+    t = parser.add_argument_group("tracks")
+    t.add_argument("--offsets", type=_floats, default=[-0.915, 0.915],
+                   help="lateral offsets in m, positive to the left, comma separated "
+                        "(default -0.915,0.915)")
+    t.add_argument("--coherence", default="isotropic",
+                   help=f"{', '.join(COHERENCE_OPTIONS)}, or a fit .json file "
+                        "(default isotropic)")
+    t.add_argument("--length", type=float, default=200.0, help="length in m (default 200)")
+    t.add_argument("--dx", type=float, default=0.05, help="spacing in m (default 0.05)")
+    t.add_argument("--seed", type=int, default=None, help="random seed (non-negative integer)")
+    t.add_argument("--amplitudes", default="deterministic", choices=AMPLITUDES,
+                   help="amplitude model (default deterministic)")
+    t.add_argument("--n-modes", type=int, default=None,
+                   help="--coherence surface: number of plane waves")
+    o = parser.add_argument_group("output")
+    o.add_argument("-o", "--output", type=Path, default=None,
+                   help="tracks file (.csv, .npz, .json)")
+    o.add_argument("--plot", type=Path, default=None, help="figure file (.png, .pdf, ...)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Generate, summarise, write."""
+    psd = spectrum_from_args(args)
+    check_outputs(args.output, args.plot)
+    coh: object = args.coherence
+    if args.coherence not in COHERENCE_OPTIONS:
+        p = Path(args.coherence)
+        if p.suffix.lower() != ".json" or not p.is_file():
+            raise ValueError(f"--coherence must be one of {', '.join(COHERENCE_OPTIONS)} or an "
+                             f"existing fit .json file; got {args.coherence!r}")
+        from ..coherence import CoherenceFit
+
+        coh = CoherenceFit.from_json(p)
+    t = tracks(psd, args.offsets, args.length, args.dx, coherence=coh, seed=args.seed,
+               amplitudes=args.amplitudes, n_modes=args.n_modes)
+    with atomic_paths(args.output, args.plot) as (tmp_out, tmp_plot):
+        if tmp_out is not None:
+            t.save(tmp_out)
+        if tmp_plot is not None:
+            from ..plot import plot_tracks, save_figure
+
+            save_figure(plot_tracks(t), tmp_plot)
+    print(repr(t))
+    rms = ", ".join(f"{v * 1e3:.4g}" for v in t.z.std(axis=1))
+    print(f"rms per track (mm): {rms} (ensemble target {psd.rms() * 1e3:.4g} mm)")
+    for p in (args.output, args.plot):
+        if p is not None:
+            print(f"wrote {p}")
+    return 0
