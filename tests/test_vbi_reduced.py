@@ -1,0 +1,295 @@
+"""Verification of the ``planar`` and ``vertical`` backends against closed forms and
+independent references (series solution, ``solve_ivp``)."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import vbi_backends as vbi
+
+E, I, MU, L = 3.5e10, 1.3901, 18358.0, 25.0
+EI = E * I
+
+
+@pytest.fixture(scope="module")
+def beam50():
+    return vbi.bridges.beam(spans=[L], EI=EI, mass_per_length=MU, n_elements=50)
+
+
+def fryba_midspan(t: np.ndarray, v: float, P: float, n_modes: int = 200) -> np.ndarray:
+    """Fryba's series for a constant force P (N, downward) crossing an undamped simply
+    supported beam from rest: midspan deflection (m, up +)."""
+    w = np.zeros_like(t)
+    for j in range(1, n_modes + 1):
+        wj = (j * math.pi / L) ** 2 * math.sqrt(EI / MU)
+        oj = j * math.pi * v / L
+        qj = -(2 * P / (MU * L)) / (wj**2 - oj**2) * (np.sin(oj * t) - oj / wj * np.sin(wj * t))
+        w += qj * math.sin(j * math.pi / 2)
+    return w
+
+
+@pytest.mark.parametrize("speed", [10.0, 30.0])
+def test_moving_force_vs_fryba(beam50, speed):
+    P = 1e5
+    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.moving_force(P), speed=speed)
+    res = vbi.simulate(sc, "planar")
+    on = res.t <= L / speed
+    ref = fryba_midspan(res.t[on], speed, P)
+    w = res.bridge_displacement(L / 2)[on]
+    # issue tolerance 0.5 % on the peak; measured ~5e-5: FE frequency error (h^4) and
+    # Newmark period error (w dt)^2/12 with the default dt = 1/(20 f5)
+    assert w.min() == pytest.approx(ref.min(), rel=5e-3)
+    # whole history within 0.1 % of the peak (measured 2e-4)
+    assert np.max(np.abs(w - ref)) < 1e-3 * np.max(np.abs(ref))
+
+
+def test_crawl_speed_gives_static_deflection(beam50):
+    P = 1e5
+    v = 0.2
+    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.moving_force(P), speed=v,
+                      retained_modes=1)
+    res = vbi.simulate(sc, "vertical")
+    w_static = P * L**3 / (48 * EI)
+    # quasi-static reference from influence lines (nodally exact Hermite beam); sampled
+    # at the time steps, the force passes within v dt / 2 = 1.2 mm of midspan, where the
+    # influence line is flat to (dx / L)^2 ~ 1e-8
+    assert -res.bridge_displacement(L / 2, static=True).min() == pytest.approx(w_static,
+                                                                               rel=1e-7)
+    # dynamic: the speed parameter alpha = v / (2 f1 L) = 1e-3 bounds the amplification
+    # (DAF - 1 = O(alpha)), so 3e-3 is a strict bound
+    assert -res.bridge_displacement(L / 2).min() == pytest.approx(w_static, rel=3e-3)
+    assert res.daf() == pytest.approx(1.0, abs=3e-3)
+
+
+SPRUNG = {"mv": 5750.0, "kv": 1595e3, "v": 25.0, "g": 9.81}
+
+
+@pytest.fixture(scope="module")
+def sprung_reference():
+    """Independent modal model: 15 sine modes + the sprung mass, solve_ivp DOP853 at
+    rtol 1e-10 (dense output); returns midspan deflection and mass displacement."""
+    mv, kv, v, g = SPRUNG["mv"], SPRUNG["kv"], SPRUNG["v"], SPRUNG["g"]
+    n_modes = 15
+    j = np.arange(1, n_modes + 1)
+    wj = (j * math.pi / L) ** 2 * math.sqrt(EI / MU)
+
+    def rhs(t, y):
+        q, qd, z, zd = y[:n_modes], y[n_modes:2 * n_modes], y[-2], y[-1]
+        phi = np.sin(j * math.pi * v * t / L)
+        spring = kv * (phi @ q - z)
+        return np.concatenate([qd, -wj**2 * q - (2 / (MU * L)) * (mv * g + spring) * phi,
+                               [zd, spring / mv]])
+
+    sol = solve_ivp(rhs, (0, L / v), np.zeros(2 * n_modes + 2), method="DOP853",
+                    rtol=1e-10, atol=1e-14, dense_output=True)
+
+    def at(t):
+        y = sol.sol(t)
+        return np.sin(j * math.pi / 2) @ y[:n_modes], y[-2]
+
+    return at
+
+
+@pytest.mark.parametrize("backend", ["planar", "vertical"])
+def test_sprung_mass_vs_modal_solve_ivp(beam50, sprung_reference, backend):
+    mv, kv, v, g = SPRUNG["mv"], SPRUNG["kv"], SPRUNG["v"], SPRUNG["g"]
+    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.sprung_mass(mv, kv), speed=v,
+                      gravity=g)
+    res = vbi.simulate(sc, backend)
+    on = res.t <= L / v
+    w_ref, z_ref = sprung_reference(res.t[on])
+    w = res.bridge_displacement(L / 2)[on]
+    z = res.vehicle_displacement[on, 0]
+    # modal truncation after 15 modes (~1/(3*15^3) of the static part) + Newmark phase
+    # error: measured 2e-4 (deck) and 5e-5 (mass); 1e-3 of the peak leaves 5x margin
+    assert np.max(np.abs(w - w_ref)) < 1e-3 * np.max(np.abs(w_ref))
+    assert np.max(np.abs(z - z_ref)) < 1e-3 * np.max(np.abs(z_ref))
+    # the contact force is the weight + the spring force, never tensile here
+    assert np.all(res.in_contact)
+    w_wheel = np.asarray(beam50.deck_interpolation(res.wheel_x[on, 0]) @ res.dof_history[on].T
+                         ).diagonal()
+    np.testing.assert_allclose(res.contact_force[on, 0], mv * g + kv * (w_wheel - z), rtol=1e-9)
+
+
+@pytest.mark.parametrize("vehicle", ["force", "sprung"])
+def test_newmark_time_step_convergence_order_two(vehicle):
+    br = vbi.bridges.beam(spans=[L], EI=EI, mass_per_length=MU, n_elements=20)
+    _, ph = br.eigen(1)
+    proj = br.M @ ph[:, 0]  # first modal coordinate (M-orthonormal shapes)
+    veh = vbi.vehicles.moving_force(1e5) if vehicle == "force" else vbi.vehicles.sprung_mass()
+
+    def run(dt):
+        sc = vbi.Scenario(bridge=br, vehicle=veh, speed=25.0, retained_modes=1, dt=dt)
+        return vbi.simulate(sc, "planar", store_dofs=True)
+
+    dt0 = run(None).metadata["dt_max"]
+    ref = run(dt0 / 256).dof_history @ proj
+    ks = [2, 4, 8, 16]
+    errs = []
+    for k in ks:
+        q1 = run(dt0 / k).dof_history @ proj
+        a, b = q1[::k], ref[::256]
+        n = min(len(a), len(b))
+        errs.append(np.max(np.abs(a[:n] - b[:n])))
+    slope = np.polyfit(np.log(np.array(ks, float) ** -1), np.log(errs), 1)[0]
+    # Newmark average acceleration is second order. Measured on the first modal coordinate:
+    # the nodal history also contains FE modes with w dt >> 1 that the trapezoidal rule
+    # does not resolve (not in its asymptotic range), which would mask the order.
+    assert abs(slope - 2.0) < 0.1, (slope, errs)
+
+
+def quarter_car_bump_reference(qc, bump, v, g, t_end):
+    """Quarter car on a rigid road over a bump with unilateral tyre, solve_ivp with events
+    for lift-off (force reaches 0 decreasing) and landing (force reaches 0 increasing)."""
+    ms, mu = qc.M[0, 0], qc.M[1, 1]
+    ks, cs, kt = qc.K[0, 0], qc.C[0, 0], qc.kt[0]
+    p0 = qc.static_wheel_loads(g)[0]
+
+    def road(t):
+        return bump.elevation(np.array([v * t]))[0][0]
+
+    def tyre(t, y):
+        return p0 + kt * (road(t) - y[2])
+
+    def rhs(t, y, contact):
+        fs = ks * (y[2] - y[0]) + cs * (y[3] - y[1])
+        p = tyre(t, y) if contact else 0.0
+        return [y[1], fs / ms, y[3], (-fs + p - p0) / mu]
+
+    t, y, contact = 0.0, np.zeros(4), True
+    segments, events = [], []
+    while t < t_end:
+        def ev(tt, yy, c):
+            return tyre(tt, yy)
+
+        ev.terminal = True
+        ev.direction = -1 if contact else 1
+        sol = solve_ivp(rhs, (t, t_end), y, args=(contact,), method="DOP853", rtol=1e-11,
+                        atol=1e-13, events=ev, dense_output=True, max_step=1e-3)
+        segments.append((t, sol.t[-1], sol.sol, contact))
+        if sol.status != 1:
+            break
+        t, y = sol.t_events[0][0], sol.y_events[0][0]
+        events.append(t)
+        contact = not contact
+
+    def force(tt):
+        out = np.zeros_like(tt)
+        for a, b, s, c in segments:
+            sel = (tt >= a) & (tt <= b)
+            if c and np.any(sel):
+                out[sel] = np.maximum(0.0, [tyre(x, yy) for x, yy in zip(tt[sel], s(tt[sel]).T)])
+        return out
+
+    return force, events
+
+
+def test_liftoff_quarter_car_bump_vs_solve_ivp():
+    # very stiff deck: f1 = 200 Hz, static deflection under the car ~4e-8 m << the
+    # 17 mm static tyre compression, so a rigid road is the reference
+    Ld, md = 10.0, 1e4
+    eid = (2 * math.pi * 200 / (math.pi / Ld) ** 2) ** 2 * md
+    br = vbi.bridges.beam(spans=[Ld], EI=eid, mass_per_length=md, n_elements=10)
+    qc = vbi.vehicles.quarter_car(ct=0.0)
+    bump = vbi.Bump(x=4.0, height=0.05, length=0.5)
+    v, g = 20.0, 9.81
+    sc = vbi.Scenario(bridge=br, vehicle=qc, speed=v, bumps=[bump], gravity=g,
+                      retained_modes=1)
+    res = vbi.simulate(sc, "planar")
+    force, events = quarter_car_bump_reference(qc, bump, v, g, Ld / v)
+    assert len(events) == 2  # one lift-off, one landing
+    lo = res.liftoff()
+    assert lo.count[0] == 1
+    t_off, t_land = lo.intervals[0][0]
+    dt = res.dt
+    # the sampled interval is bracketed by the event times to within one step
+    assert abs(t_off - events[0]) <= dt and abs(t_land - events[1]) <= dt
+    assert lo.duration[0] == pytest.approx(events[1] - events[0], abs=2 * dt)
+    inside = res.t < Ld / v - dt
+    ref = force(res.t[inside])
+    # second-order Newmark with dt = 0.25 ms: measured 2e-4 P0 away from the events;
+    # within one step of an event the sampled force can differ by the force change in one
+    # step (the kink), so compare away from them
+    near = np.min(np.abs(res.t[inside][:, None] - np.array(events)[None, :]), axis=1) < 2 * dt
+    p0 = qc.static_wheel_loads(g)[0]
+    err = np.abs(res.contact_force[inside, 0] - ref)
+    assert np.max(err[~near]) < 5e-3 * p0
+    assert np.max(err[near]) < 0.1 * p0
+    assert np.all(res.contact_force >= 0)
+    assert not np.any(res.in_contact[(res.t > events[0] + dt) & (res.t < events[1] - dt), 0])
+
+
+class _Road(SimpleNamespace):
+    pass
+
+
+def test_planar_and_vertical_agree_for_a_single_sprung_mass(beam50):
+    rng = np.random.default_rng(7)
+    x = np.arange(0.0, 60.0, 0.05)
+    # smooth synthetic roughness: a few seeded sinusoids, wavelengths 2-20 m, amplitude mm
+    z = sum(1e-3 * rng.uniform(0.5, 1.0) * np.sin(2 * math.pi * x / lam + rng.uniform(0, 6))
+            for lam in (2.0, 5.0, 11.0, 20.0))
+    road = _Road(x=x, z=z)
+    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.sprung_mass(c=2e3), speed=20.0,
+                      road=road, approach=10.0)
+    a = vbi.simulate(sc, "planar")
+    b = vbi.simulate(sc, "vertical")
+    # the same 1-DOF model through both reductions: identical to round-off
+    np.testing.assert_allclose(a.displacement, b.displacement, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(a.contact_force, b.contact_force, rtol=1e-12)
+    assert a.daf() == pytest.approx(b.daf(), rel=1e-12)
+    assert a.metadata["backend"] == "planar" and b.metadata["backend"] == "vertical"
+
+
+def test_planar_lumped_wheel_reads_average_of_tracks(beam50):
+    x = np.arange(0.0, 60.0, 0.05)
+    zl = 2e-3 * np.sin(2 * math.pi * x / 7.0)
+    zr = 1e-3 * np.cos(2 * math.pi * x / 3.0)
+    tracks = _Road(x=x, y=np.array([-0.915, 0.915]), z=np.stack([zr, zl]))
+    avg = _Road(x=x, z=0.5 * (zl + zr))
+    veh = vbi.vehicles.h20_44()
+    r1 = vbi.simulate(vbi.Scenario(bridge=beam50, vehicle=veh, speed=20.0, road=tracks,
+                                   approach=10.0), "planar")
+    r2 = vbi.simulate(vbi.Scenario(bridge=beam50, vehicle=veh, speed=20.0, road=avg,
+                                   approach=10.0), "planar")
+    # documented rule: the lumped axle sees the mean of its left and right tracks
+    np.testing.assert_allclose(r1.contact_force, r2.contact_force, rtol=1e-10)
+    np.testing.assert_allclose(r1.displacement, r2.displacement, rtol=1e-10, atol=1e-13)
+
+
+def test_two_vehicles_superpose_for_moving_forces(beam50):
+    f1 = vbi.VehiclePass(vbi.vehicles.moving_force(1e5), speed=20.0, start=0.0)
+    f2 = vbi.VehiclePass(vbi.vehicles.moving_force(5e4), speed=20.0, start=-8.0)
+    both = vbi.simulate(vbi.Scenario(bridge=beam50, passes=[f1, f2], approach=0.0), "planar")
+    t = both.t
+    one = vbi.simulate(vbi.Scenario(bridge=beam50, passes=[f1], approach=0.0,
+                                    extra_time=t[-1] - 25.0 / 20.0), "planar")
+    two = vbi.simulate(vbi.Scenario(bridge=beam50, passes=[f2], approach=0.0), "planar")
+    n = min(len(one.t), len(two.t), len(t))
+    # a linear bridge under prescribed forces: superposition to round-off
+    np.testing.assert_allclose(both.displacement[:n, 0],
+                               one.displacement[:n, 0] + two.displacement[:n, 0],
+                               rtol=1e-9, atol=1e-14)
+    assert both.contact_force.shape[1] == 2
+    np.testing.assert_array_equal(both.wheel_pass, [0, 1])
+
+
+def test_hht_alpha_and_penalty_contact_options(beam50):
+    veh = vbi.vehicles.h20_44()
+    sc = vbi.Scenario(bridge=beam50, vehicle=veh, speed=20.0, approach=10.0)
+    base = vbi.simulate(sc, "planar")
+    hht = vbi.simulate(sc, "planar", alpha=-0.05)
+    # HHT damps only the high modes; the low-frequency deck response changes by O(alpha
+    # (w dt)^2): 0.5 % on the DAF is a loose bound
+    assert hht.daf() == pytest.approx(base.daf(), rel=5e-3)
+    stiff = vbi.simulate(sc, "planar", contact_stiffness=1e12)
+    # a penalty spring 1e6 x stiffer than the tyre changes the series stiffness by 1e-6
+    np.testing.assert_allclose(stiff.contact_force, base.contact_force, rtol=1e-4)
+    soft = vbi.simulate(sc, "planar", contact_stiffness=1e6)
+    assert soft.metadata["contact_stiffness"] == 1e6
+    assert not np.allclose(soft.contact_force, base.contact_force, rtol=1e-4)
