@@ -327,10 +327,12 @@ class TwoSlopePSD(RoadPSD):
     def _seg(c: float, w: float, lo: float, hi: float) -> float:
         if lo >= hi:
             return 0.0
-        if w == 1.0:
-            return c * math.log(hi / lo)
-        if lo == 0 and w > 1:
+        if lo == 0 and w >= 1:  # int_0 n^-w dn diverges for w >= 1
             return math.inf
+        if w == 1.0:
+            if math.isinf(hi):
+                return math.inf
+            return c * math.log(hi / lo)
         hi_t = 0.0 if math.isinf(hi) else hi ** (1 - w)
         if math.isinf(hi) and w <= 1:
             return math.inf

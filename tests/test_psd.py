@@ -237,3 +237,12 @@ def test_bad_estimate_input():
         rs.estimate_psd(x, np.full(100, np.nan))
     with pytest.raises(ValueError, match="too short or too coarse to classify"):
         rs.classify(np.arange(32) * 0.1, np.sin(np.arange(32.0)))
+
+
+def test_two_slope_unbounded_variances():
+    # int_0 n^-w dn diverges for w >= 1 (w = 1 used to divide by zero); converges for w < 1
+    assert rs.TwoSlopePSD(gd0=1e-4, w1=1.0, w2=2.0, n_min=0.0).variance() == math.inf
+    assert rs.TwoSlopePSD(gd0=1e-4, w1=2.0, w2=1.0, n_max=math.inf).variance() == math.inf
+    p = rs.TwoSlopePSD(gd0=1e-4, w1=0.5, w2=2.0, n_min=0.0, n_max=math.inf)
+    # closed form: gd0 n0 [1/(1 - w1) + 1/(w2 - 1)]
+    assert p.variance() == pytest.approx(1e-4 * 0.1 * (1 / 0.5 + 1 / 1.0), rel=1e-14)
