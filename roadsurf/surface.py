@@ -694,7 +694,39 @@ def _kernels() -> tuple[Any, Any, Any]:
         return _KERNELS
     from numba import njit, prange
 
-    @njit(parallel=True, cache=True)
+    # sin on [-pi/2, pi/2]: Taylor polynomial of degree 19 (error < 4e-14), Horner form
+    c = [(-1.0) ** k / math.factorial(2 * k + 1) for k in range(10)]
+    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = c
+    half_pi = 0.5 * math.pi
+
+    @njit(inline="always", fastmath=True)
+    def sin_poly(v):  # pragma: no cover - compiled
+        v2 = v * v
+        p = c9 * v2 + c8
+        p = p * v2 + c7
+        p = p * v2 + c6
+        p = p * v2 + c5
+        p = p * v2 + c4
+        p = p * v2 + c3
+        p = p * v2 + c2
+        p = p * v2 + c1
+        p = p * v2 + c0
+        return v * p
+
+    @njit(inline="always", fastmath=True)
+    def wave(t, a, b):  # pragma: no cover - compiled
+        # a cos(2 pi t) + b sin(2 pi t), t in cycles: exact reduction to one period,
+        # then branch-free reflections so that the loop over modes vectorises (SIMD)
+        t = t - np.floor(t + 0.5)
+        u = 2.0 * np.pi * t                       # [-pi, pi)
+        v = u
+        if u > half_pi:
+            v = np.pi - u
+        if u < -half_pi:
+            v = -np.pi - u
+        return a * sin_poly(half_pi - abs(u)) + b * sin_poly(v)
+
+    @njit(parallel=True, cache=True, fastmath=True)
     def sum_points(x, y, k1, k2, a, b, out):  # pragma: no cover - compiled
         n = x.size
         m = k1.size
@@ -704,12 +736,11 @@ def _kernels() -> tuple[Any, Any, Any]:
             lo = c * ch
             hi = min(n, lo + ch)
             for i in range(lo, hi):
-                xi = 2.0 * np.pi * x[i]
-                yi = 2.0 * np.pi * y[i]
+                xi = x[i]
+                yi = y[i]
                 s = 0.0
                 for j in range(m):
-                    th = k1[j] * xi + k2[j] * yi
-                    s += a[j] * np.cos(th) + b[j] * np.sin(th)
+                    s += wave(k1[j] * xi + k2[j] * yi, a[j], b[j])
                 out[i] = s
 
     @njit(parallel=True, cache=True)
@@ -744,7 +775,7 @@ def _kernels() -> tuple[Any, Any, Any]:
                     c[j] = cn
                 out[r, i] = acc
 
-    @njit(parallel=True, cache=True)
+    @njit(parallel=True, cache=True, fastmath=True)
     def sum_grid(x, y, k1, k2, a, b, out):  # pragma: no cover - compiled
         nx = x.size
         ny = y.size
@@ -755,13 +786,12 @@ def _kernels() -> tuple[Any, Any, Any]:
             r = t // nb
             lo = (t - r * nb) * ch
             hi = min(nx, lo + ch)
-            yr = 2.0 * np.pi * y[r]
+            yr = y[r]
             for i in range(lo, hi):
-                xi = 2.0 * np.pi * x[i]
+                xi = x[i]
                 s = 0.0
                 for j in range(m):
-                    th = k1[j] * xi + k2[j] * yr
-                    s += a[j] * np.cos(th) + b[j] * np.sin(th)
+                    s += wave(k1[j] * xi + k2[j] * yr, a[j], b[j])
                 out[r, i] = s
 
     _KERNELS = (sum_points, sum_rows, sum_grid)

@@ -335,6 +335,18 @@ def test_randomization_chunks_are_seamless_and_kernels_agree():
     np.testing.assert_array_equal(s.z[[0, 12]], whole)
 
 
+def test_point_kernel_accuracy_far_from_the_origin():
+    """The point kernel (exact period reduction + degree-19 sine polynomial) against
+    the row kernel (libm sin/cos anchors) 50 km down the road: agreement to the
+    rounding of the phase itself (|k x| ~ 1.4e5 cycles: ~1e-11 cycles per mode)."""
+    psd = rs.ISO8608("C")
+    x = 50_000.0 + np.arange(600) * 0.05
+    y = np.array([-0.915, 0.3])
+    rows = surface_at(psd, x, y, seed=3)
+    pts = surface_at(psd, x[None, :], y[:, None], seed=3, grid=False)
+    assert np.max(np.abs(pts - rows)) < 1e-8 * np.abs(rows).max()
+
+
 def test_long_pair_of_tracks_in_bounded_memory():
     """5 km pair of wheel tracks by randomization: the peak traced allocation is
     the output (2 rows) plus O(n_modes), not a grid (ny x nx) nor a
