@@ -635,8 +635,8 @@ def profile(psd: RoadPSD, length: float, dx: float, seed: SeedLike = None, *,
     n_harmonics : int, optional
         ``method="harmonic"`` only: use this many purely log-spaced bins
         instead of the default log-then-linear bins. The ensemble PSD is the
-        bin-averaged ``Gd`` (uniform jitter), within ``w/2`` times the relative
-        bin width of ``Gd`` (0.5 % for the default 0.54 % log bins).
+        bin-averaged ``Gd`` (uniform jitter), within ``w r / 2`` of ``Gd`` for
+        relative bin width ``r`` (0.54 % for ``w = 2`` and 0.54 % log bins).
 
     Returns
     -------
