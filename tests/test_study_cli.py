@@ -201,3 +201,30 @@ def test_demo_study_runs_and_matches_on_dask(tmp_path):
                 == (tmp_path / "dask" / name).read_bytes())
     report = (tmp_path / "local" / "report.md").read_text()
     assert "## daf_deflection" in report and "figures/daf_vs_speed_descriptions.png" in report
+
+
+def test_sigterm_stops_cleanly_and_the_rerun_completes(tmp_path):
+    toml = synthetic_toml(tmp_path / "s.toml", samples=3, delay=0.1)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", MAIN_CODE, "study", str(toml), "-o", str(out),
+           "--workers", "2", "--no-figures"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (
+                (out / "study.sqlite").exists() and len(_ok_keys(out / "study.sqlite")) >= 4):
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 130
+    assert "interrupted; finished tasks are saved" in err
+    done = len(_ok_keys(out / "study.sqlite"))
+    assert 4 <= done < 36
+    assert MAIN(["study", str(toml), "-o", str(out), "--workers", "2", "--no-figures"]) == 0
+    assert len(_ok_keys(out / "study.sqlite")) == 36

@@ -1,0 +1,166 @@
+"""Benchmark of the study runner: parallel efficiency and per-task overhead.
+
+Run by hand::
+
+    python benchmarks/bench_study.py
+
+It measures, on a study of 40 tasks,
+
+1. the parallel efficiency on 2 local worker processes,
+   ``E = T_bare / (2 T_2)``, ``T_bare`` a bare loop calling the task function in
+   this process and ``T_2`` the wall time of :func:`run_study` with 2 workers
+   (pool start, pickling, SQLite commits and output tables included);
+   for a CPU-bound synthetic task (~0.4 s per task) and for the real
+   simulation (planar / vertical backends on a 25 m beam);
+2. the per-task overhead of the runner and of the store against the bare loop,
+   with a task that does nothing (``(T_runner - T_bare) / n``), and the cost
+   of one SQLite commit (WAL, ``synchronous=FULL``).
+
+Results go to its own section of ``benchmarks/RESULTS.md`` (replaced on each run).
+The machine is shared: the load average is printed with the figures.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+from vbi_backends.study import Study, StudyStore, TaskOutcome, run_study, synthetic_task
+from vbi_backends.study.runner import task_identity
+from vbi_backends.study.tasks import simulate_task
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+BEGIN, END = "<!-- bench_study: begin -->", "<!-- bench_study: end -->"
+
+BASE = {
+    "study": {"name": "bench", "seed": 1, "samples": 5},
+    "grid": {"speeds": [10.0, 25.0], "descriptions": ["identical", "isotropic"],
+             "backends": ["planar", "vertical"]},                       # 5 x 2 x 2 x 2 = 40
+    "road": {"class": "C", "dx": 0.05, "approach": 30.0},
+    "bridge": {"type": "beam", "spans": [25.0], "EI": 4.865e10, "mass_per_length": 18358.0,
+               "n_elements": 20},
+    "vehicle": {"type": "h20_44"},
+}
+
+
+def study(task: dict | None = None, samples: int = 5) -> Study:
+    d = copy.deepcopy(BASE)
+    d["study"]["samples"] = samples
+    if task is not None:
+        d["task"] = task
+    return Study.from_dict(d)
+
+
+def bare_loop(st: Study, fn) -> float:
+    t0 = time.perf_counter()
+    for t in st.tasks():
+        fn(st, t)
+    return time.perf_counter() - t0
+
+
+def runner(st: Study, workers: int, **kw) -> float:
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        r = run_study(st, Path(tmp) / "out", workers=workers, progress=False, figures=False,
+                      **kw)
+        el = time.perf_counter() - t0
+    assert r.n_ok == st.n_tasks, r
+    return el
+
+
+def best(f, repeat: int = 2) -> float:
+    return min(f() for _ in range(repeat))
+
+
+def commit_cost(n: int = 200) -> float:
+    st = study({"function": "vbi_backends.study.tasks:synthetic_task"}, samples=n)
+    tasks = st.tasks()[:n]
+    with tempfile.TemporaryDirectory() as tmp:
+        store = StudyStore(tmp, st, task_identity(synthetic_task))
+        outs = [TaskOutcome(t.key, "ok", synthetic_task(st, t), None, 0.0, "w") for t in tasks]
+        t0 = time.perf_counter()
+        for t, o in zip(tasks, outs):
+            store.record(t, o)
+        el = time.perf_counter() - t0
+        store.close()
+    return el / n
+
+
+def main() -> None:
+    load0 = os.getloadavg()
+    lines = []
+    # 1a. CPU-bound synthetic task: calibrate `work` for ~0.4 s per task.
+    probe = study({"function": "vbi_backends.study.tasks:synthetic_task", "work": 50})
+    t = probe.tasks()[0]
+    t0 = time.perf_counter()
+    synthetic_task(probe, t, work=50)
+    per50 = time.perf_counter() - t0
+    work = max(1, round(50 * 0.4 / per50))
+    cpu = study({"function": "vbi_backends.study.tasks:synthetic_task", "work": work})
+    t_bare = bare_loop(cpu, lambda s, k: synthetic_task(s, k, work=work))
+    t1 = runner(cpu, 1)
+    t2 = runner(cpu, 2)
+    lines.append(("CPU-bound synthetic task", cpu.n_tasks, t_bare, t1, t2))
+    # 1b. The real simulation (warm: numba kernels compiled once in this process; the
+    # forked workers inherit them).
+    real = study(None)
+    simulate_task(real, real.tasks()[0])
+    r_bare = bare_loop(real, simulate_task)
+    r1 = runner(real, 1)
+    r2 = runner(real, 2)
+    lines.append(("real simulation (planar/vertical, 25 m beam)", real.n_tasks, r_bare, r1, r2))
+    # 2. Overhead per task: a task that does nothing.
+    empty = study({"function": "vbi_backends.study.tasks:synthetic_task"}, samples=50)
+    e_bare = best(lambda: bare_loop(empty, synthetic_task))
+    e1 = best(lambda: runner(empty, 1, write_outputs=False))
+    e1_out = best(lambda: runner(empty, 1))
+    e2 = best(lambda: runner(empty, 2, write_outputs=False))
+    commit = commit_cost()
+    load1 = os.getloadavg()
+
+    n_e = empty.n_tasks
+    text = [BEGIN, "## Study runner (`benchmarks/bench_study.py`)", "",
+            f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+            f"{platform.python_version()}; load average {load0[0]:.1f} at start, "
+            f"{load1[0]:.1f} at end (shared machine). Date: "
+            f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.", "",
+            "Parallel efficiency `E = T_bare / (2 T_2)` on 2 local worker processes "
+            "(`T_2` includes the pool start, pickling, one SQLite commit per task and "
+            "the output tables):", "",
+            "| study | tasks | bare loop (s) | runner, 1 worker (s) | runner, 2 workers (s) "
+            "| speed-up | efficiency |", "|---|---|---|---|---|---|---|"]
+    for name, n, tb, a, b in lines:
+        text.append(f"| {name} | {n} | {tb:.2f} | {a:.2f} | {b:.2f} | {tb / b:.2f} | "
+                    f"{tb / (2 * b):.0%} |")
+    text += ["", f"Per-task overhead against a bare loop, with a task that does nothing "
+             f"({n_e} tasks, best of 2):", "",
+             "| what | per task (ms) |", "|---|---|",
+             f"| bare loop (the task itself) | {1e3 * e_bare / n_e:.3f} |",
+             f"| runner, 1 worker, no output tables: (T - T_bare)/n | "
+             f"{1e3 * (e1 - e_bare) / n_e:.2f} |",
+             f"| runner, 2 workers, no output tables: (T - T_bare)/n | "
+             f"{1e3 * (e2 - e_bare) / n_e:.2f} |",
+             f"| runner, 1 worker, with metrics/summary/report (no figures) | "
+             f"{1e3 * (e1_out - e_bare) / n_e:.2f} |",
+             f"| one SQLite commit (WAL, synchronous=FULL), included above | "
+             f"{1e3 * commit:.2f} |", "",
+             "The runner's fixed cost (pool start-up) is included in the per-task figures; "
+             "against tasks of 0.1-1 s (one crossing) the overhead is a few per cent at most.",
+             END]
+    section = "\n".join(text) + "\n"
+    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
+    if BEGIN in old and END in old:
+        head, rest = old.split(BEGIN, 1)
+        new = head + section.rstrip("\n") + rest.split(END, 1)[1]
+    else:
+        new = old.rstrip("\n") + "\n\n" + section
+    RESULTS.write_text(new)
+    print(section)
+
+
+if __name__ == "__main__":
+    main()
