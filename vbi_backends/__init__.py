@@ -18,6 +18,7 @@ from . import bridges, vehicles
 from .backends import Backend, backends, get_backend, register, simulate
 from .result import Liftoff, Result
 from .scenario import Bump, Scenario, VehiclePass
+from .scenario_io import load_scenario
 
 __all__ = [
     "Backend",
@@ -29,6 +30,7 @@ __all__ = [
     "backends",
     "bridges",
     "get_backend",
+    "load_scenario",
     "register",
     "simulate",
     "vehicles",
