@@ -130,41 +130,64 @@ def _closed_form_w(psd: RoadPSD) -> float | None:
     return None
 
 
-def _j1_route(iso: IsotropicSpectrum, n: float, b: np.ndarray,
+def _j1_batch(iso: IsotropicSpectrum, n: np.ndarray, b: np.ndarray,
               full: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """``S12(n, b)`` for one in-band ``n`` and many ``|b|`` (finite n_max)."""
+    """``S12(n_i, b_j)`` for in-band ``n`` (k,) and separations ``b`` (nb,) -> (k, nb).
+
+    Vectorised over ``n``: frequencies with the same kinks above them share a
+    panel layout (per segment between kinks, the panel count is the largest any
+    of them needs: at most half an oscillation of J1 and 0.5 wide in ``t``);
+    each frequency's panels are uniform in its own segment.
+    """
     psd = iso.psd
-    gd_n = float(psd(np.array([n]))[0])
-    t_top = math.acosh(max(iso.n_max / n, 1.0))
-    b = np.abs(b)
-    if t_top == 0.0 or b.size == 0:
-        return np.full(b.shape, gd_n), np.zeros(b.shape)
-    kinks = [math.acosh(a / n) for a in iso._a[1:] if a > n]
-    bounds = np.array([0.0, *sorted(kinks), t_top])
-    bmax = float(np.max(b)) if b.size else 0.0
-    edges = []
-    for ta, tb in itertools.pairwise(bounds):
-        phase = 2 * math.pi * bmax * n * (math.sinh(tb) - math.sinh(ta))
-        m = max(1, math.ceil(phase / math.pi), math.ceil((tb - ta) / 0.5))
-        edges.append(np.linspace(ta, tb, m + 1)[:-1])
-    edges = np.concatenate([*edges, [t_top]])
-    lo, hi = edges[:-1, None], edges[1:, None]
+    n = np.asarray(n, dtype=float)
+    b = np.abs(np.asarray(b, dtype=float))
+    out = np.empty((n.size, b.size))
+    err = np.zeros((n.size, b.size))
+    if n.size == 0 or b.size == 0:
+        return out, err
+    gd = psd(n)
+    knots = np.asarray(iso._a[1:], dtype=float)
+    group = np.searchsorted(knots, n, side="right")  # kinks above n: knots[group:]
+    bmax = float(np.max(b))
+    for gi in np.unique(group):
+        idx = np.flatnonzero(group == gi)
+        kn = knots[gi:]
+        # chunk so that the J1 array stays below ~4e6 entries
+        for c0 in range(0, idx.size, 64):
+            sel = idx[c0:c0 + 64]
+            nn = n[sel]
+            t_top = np.arccosh(np.maximum(iso.n_max / nn, 1.0))
+            bounds = [np.zeros(nn.size)]
+            bounds += [np.arccosh(np.maximum(a / nn, 1.0)) for a in kn]
+            bounds.append(t_top)
+            lo_l, hi_l = [], []
+            for ta, tb in itertools.pairwise(bounds):
+                phase = 2 * math.pi * bmax * nn * (np.sinh(tb) - np.sinh(ta))
+                m = int(max(1, np.max(np.ceil(phase / math.pi)),
+                            np.max(np.ceil((tb - ta) / 0.5))))
+                f = np.arange(m + 1) / m
+                e = ta[:, None] + (tb - ta)[:, None] * f[None, :]
+                lo_l.append(e[:, :-1])
+                hi_l.append(e[:, 1:])
+            lo = np.concatenate(lo_l, axis=1)[:, :, None]   # (kc, panels, 1)
+            hi = np.concatenate(hi_l, axis=1)[:, :, None]
 
-    def rule(gl: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        x, w = gl
-        t = (0.5 * (lo + hi) + 0.5 * (hi - lo) * x).ravel()
-        wt = (0.5 * (hi - lo) * w).ravel()
-        ch = np.cosh(t)
-        g = psd(n * ch) * n * ch * wt                      # (nodes,)
-        arg = 2 * math.pi * np.multiply.outer(b, n * np.sinh(t))  # (nb, nodes)
-        return special.j1(arg) @ g
+            def rule(gl: tuple[np.ndarray, np.ndarray], lo=lo, hi=hi, nn=nn) -> np.ndarray:
+                x, w = gl
+                t = (0.5 * (lo + hi) + 0.5 * (hi - lo) * x).reshape(nn.size, -1)
+                wt = (0.5 * (hi - lo) * w).reshape(nn.size, -1)
+                ch = np.cosh(t)
+                g = psd(nn[:, None] * ch) * nn[:, None] * ch * wt          # (kc, nodes)
+                sh = nn[:, None] * np.sinh(t)                               # (kc, nodes)
+                arg = (2 * math.pi) * b[None, :, None] * sh[:, None, :]     # (kc, nb, nodes)
+                return np.einsum("kbq,kq->kb", special.j1(arg), g)
 
-    i16 = rule(_GL16)
-    s12 = gd_n - 2 * math.pi * b * i16
-    err = np.zeros(b.shape)
-    if full:
-        err = np.abs(2 * math.pi * b * (rule(_GL10) - i16))
-    return s12, err
+            i16 = rule(_GL16)
+            out[sel] = gd[sel, None] - 2 * math.pi * b[None, :] * i16
+            if full:
+                err[sel] = np.abs(2 * math.pi * b[None, :] * (rule(_GL10) - i16))
+    return out, err
 
 
 def _m_route(iso: IsotropicSpectrum, n: float, b: float) -> float:
@@ -228,7 +251,8 @@ def cross_psd(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto",
         ``"auto"``: the exact Matern form when ``n_max = inf`` and ``Gd`` is a
         power law, otherwise the J1 route (module docstring).
         ``"j1"``: the J1 route (finite ``n_max`` only). ``"quad"``: QUADPACK on
-        the defining integral (slow; reference).
+        the defining integral (slow; reference; also what ``"auto"`` uses for a
+        non-power-law spectrum with ``n_max = inf``).
     full_output : bool
         Also return an error estimate (m^3; zero for the closed form, the
         16- vs 10-node difference for the J1 route, QUADPACK's for ``quad``
@@ -254,22 +278,31 @@ def cross_psd(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto",
     use_cf = method == "auto" and w_cf is not None
     if method == "j1" and math.isinf(psd.n_max):
         raise ValueError("method='j1' needs a finite n_max; use 'auto' or 'quad'")
-    flat_n, flat_b = nn.ravel(), bb.ravel()
+    flat_n, flat_b = nn.ravel(), np.abs(bb.ravel())
     res, res_e = out.ravel(), err.ravel()
-    for nv in np.unique(flat_n):
-        sel = np.flatnonzero(flat_n == nv)
-        if nv > psd.n_max:
-            continue
-        gd = float(iso.line_psd(nv))
-        if use_cf and nv >= psd.n_min:
-            res[sel] = gd * matern_coherence(2 * math.pi * nv * np.abs(flat_b[sel]), w_cf)
-        elif method in ("auto", "j1") and nv >= psd.n_min:
-            s, e = _j1_route(iso, float(nv), flat_b[sel], full=full_output)
-            res[sel], res_e[sel] = s, e
-        else:
-            for i in sel:
-                res[i] = gd if flat_b[i] == 0 else _m_route(iso, float(nv), float(flat_b[i]))
-            res_e[sel] = np.nan
+    in_band = (flat_n >= psd.n_min) & (flat_n <= psd.n_max)
+    if use_cf:
+        sel = in_band
+        res[sel] = psd(flat_n[sel]) * matern_coherence(2 * math.pi * flat_n[sel] * flat_b[sel],
+                                                       w_cf)
+    elif method in ("auto", "j1") and math.isfinite(psd.n_max):
+        sel = np.flatnonzero(in_band)
+        un, inv_n = np.unique(flat_n[sel], return_inverse=True)
+        ub, inv_b = np.unique(flat_b[sel], return_inverse=True)
+        if un.size * ub.size <= 4 * sel.size + 4096:   # a grid: one batch
+            s, e = _j1_batch(iso, un, ub, full=full_output)
+            res[sel], res_e[sel] = s[inv_n, inv_b], e[inv_n, inv_b]
+        else:                                          # scattered pairs: per separation
+            for j, bv in enumerate(ub):
+                pick = sel[inv_b == j]
+                s, e = _j1_batch(iso, flat_n[pick], np.array([bv]), full=full_output)
+                res[pick], res_e[pick] = s[:, 0], e[:, 0]
+    by_quad = (method == "quad" or math.isinf(psd.n_max)) and not use_cf
+    quad_sel = np.flatnonzero((flat_n < psd.n_min) | (by_quad & in_band))
+    for i in quad_sel:
+        nv, bv = float(flat_n[i]), float(flat_b[i])
+        res[i] = float(iso.line_psd(nv)) if bv == 0 else _m_route(iso, nv, bv)
+        res_e[i] = np.nan
     out = res.reshape(nn.shape)
     if full_output:
         return out, res_e.reshape(nn.shape)

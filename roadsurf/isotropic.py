@@ -429,17 +429,18 @@ class IsotropicSpectrum:
         br = np.clip(br, lo[:, None], hi[:, None])
         br = np.sort(np.concatenate([lo[:, None], br, hi[:, None]], axis=1), axis=1)
         ub = self.radial_cdf(br)  # (m, 10)
-        ua, ue = ub[:, :-1], ub[:, 1:]
+        # only the non-empty pieces (most break radii coincide after clipping)
+        cell, piece = np.nonzero(ub[:, 1:] > ub[:, :-1])
+        ua, ue = ub[cell, piece], ub[cell, piece + 1]
         gx, gw = np.polynomial.legendre.leggauss(int(nodes))
         s = 0.5 * (gx + 1.0)
         ws = 0.5 * gw
-        du = (ue - ua)[..., None]
-        u = ua[..., None] + du * s**2
+        du = (ue - ua)[:, None]
+        u = ua[:, None] + du * s**2
         wts = du * 2.0 * s * ws
         k = self._ppf_abs(u)
-        fr = _arc_fraction(k, x0[:, None, None], x1[:, None, None],
-                           y0[:, None, None], y1[:, None, None])
-        out[act] = np.sum(fr * wts, axis=(1, 2))
+        fr = _arc_fraction(k, x0[cell, None], x1[cell, None], y0[cell, None], y1[cell, None])
+        out[act] = np.bincount(cell, weights=np.sum(fr * wts, axis=1), minlength=act.size)
         return out.reshape(e2.size - 1, e1.size - 1)
 
     def cell_average(self, k1_edges: Any, k2_edges: Any, *, nodes: int = 8) -> np.ndarray:

@@ -1,0 +1,145 @@
+"""Benchmark of the coherence and wheel-track code (run by hand).
+
+``python benchmarks/bench_coherence.py`` measures, in one process:
+
+1. ``rs.coherence`` of a two-slope class-C spectrum (band 0.011-2.83
+   cycles/m) at 200 log-spaced frequencies x 5 separations (0.5-3 m), J1 route.
+   Target: < 1 s.
+2. ``rs.tracks`` with two isotropic tracks of 1 000 001 points (dx = 0.05 m,
+   50 km) against one ``rs.profile`` of the same length. Target: ratio <= 3.
+   Reported both for the first call in the process (which builds the
+   interpolation table of the isotropic coherence, ~1000 J1-route evaluations)
+   and for a repeated call (table cached, the usual Monte-Carlo case).
+3. ``IsotropicSpectrum.cell_integral`` on a 284 x 284 grid covering the disc
+   ``|k| <= n_max`` (the exact route of the surfaces' FFT cell variances).
+
+Times are the best of several repeats (``time.perf_counter``). The results
+replace this script's section of ``benchmarks/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import re
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy
+
+import roadsurf as rs
+from roadsurf.isotropic import isotropic_spectrum
+
+RESULTS = Path(__file__).with_name("RESULTS.md")
+START, END = "<!-- bench_coherence:start -->", "<!-- bench_coherence:end -->"
+
+
+def best(fn, repeat: int) -> tuple[float, float]:
+    """(best, median) wall time of ``fn()`` over ``repeat`` runs, s."""
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts), statistics.median(ts)
+
+
+def bench_coherence() -> dict:
+    psd = rs.TwoSlopePSD(road_class="C")
+    n = np.geomspace(psd.n_min, psd.n_max, 200)[:, None]
+    b = np.linspace(0.5, 3.0, 5)
+    t_best, t_med = best(lambda: rs.coherence(psd, n, b), 5)
+    _, err = rs.cross_psd(psd, n, b, full_output=True)
+    rel = float(np.max(err / psd(n)))
+    return {"best": t_best, "median": t_med, "err": rel}
+
+
+def bench_tracks() -> dict:
+    psd = rs.ISO8608("C")
+    length, dx = 50_000.0, 0.05
+    from roadsurf.tracks import _iso_table
+
+    _iso_table.cache_clear()
+    t0 = time.perf_counter()
+    t = rs.tracks(psd, [-0.915, 0.915], length, dx, seed=1)
+    first = time.perf_counter() - t0
+    nx = t.nx
+    prof_best, prof_med = best(lambda: rs.profile(psd, length, dx, seed=1), 5)
+    tr_best, tr_med = best(lambda: rs.tracks(psd, [-0.915, 0.915], length, dx, seed=1), 5)
+    ind_best, _ = best(lambda: rs.tracks(psd, [-0.915, 0.915], length, dx,
+                                         coherence="independent", seed=1), 5)
+    return {"nx": nx, "first": first, "prof": prof_best, "prof_med": prof_med,
+            "tracks": tr_best, "tracks_med": tr_med, "indep": ind_best}
+
+
+def bench_cells() -> dict:
+    iso = isotropic_spectrum(rs.ISO8608("C"))
+    # a grid covering the disc |k| <= n_max with 0.02 cycles/m cells (284 x 284)
+    e = np.linspace(-2.84, 2.84, 285)
+    t_best, _ = best(lambda: iso.cell_integral(e, e), 3)
+    ci = iso.cell_integral(e, e)
+    return {"best": t_best, "shape": ci.shape, "sum": float(ci.sum()), "var": iso.variance}
+
+
+def section(c: dict, t: dict, g: dict) -> str:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    ratio = t["tracks"] / t["prof"]
+    ratio_first = t["first"] / t["prof"]
+    return f"""{START}
+## Coherence and wheel tracks (`benchmarks/bench_coherence.py`)
+
+Run {stamp} on {platform.machine()}, {os.cpu_count()} cores (load average {load:.1f}
+during the run: shared machine, times are best of several repeats), Python
+{sys.version.split()[0]}, numpy {np.__version__}, scipy {scipy.__version__}.
+
+**Semi-analytical coherence**, two-slope class C, 200 frequencies x 5 separations
+(J1 route, composite Gauss-Legendre): best **{c['best']:.3f} s** (median
+{c['median']:.3f} s; target < 1 s); largest error estimate {c['err']:.1e} of Gd.
+
+**Two isotropic tracks of {t['nx']:,} points** (50 km at dx = 0.05 m) vs one profile
+of the same length:
+
+| | best (s) | median (s) |
+|---|---|---|
+| `rs.profile` | {t['prof']:.4f} | {t['prof_med']:.4f} |
+| `rs.tracks`, isotropic, table cached | {t['tracks']:.4f} | {t['tracks_med']:.4f} |
+| `rs.tracks`, independent | {t['indep']:.4f} | |
+| `rs.tracks`, isotropic, first call (builds the table) | {t['first']:.4f} | |
+| **ratio tracks / profile** | **{ratio:.2f}** (target <= 3) | first call {ratio_first:.2f} |
+
+**Cell integrals** of the isotropic class-C spectrum on a {g['shape'][1]} x {g['shape'][0]}
+wavenumber grid covering the disc (0.02 cycles/m cells): best {g['best']:.3f} s;
+sum {g['sum']:.8e} m^2 vs total 2D variance {g['var']:.8e} m^2 (relative difference
+{abs(g['sum'] / g['var'] - 1):.1e}).
+{END}"""
+
+
+def write_results(text: str) -> None:
+    if RESULTS.exists():
+        old = RESULTS.read_text()
+    else:
+        old = "# Benchmarks\n\nEach script in `benchmarks/` replaces its own section below.\n"
+    if START in old and END in old:
+        new = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: text, old, flags=re.S)
+    else:
+        new = old.rstrip("\n") + "\n\n" + text + "\n"
+    RESULTS.write_text(new)
+
+
+def main() -> int:
+    c = bench_coherence()
+    t = bench_tracks()
+    g = bench_cells()
+    text = section(c, t, g)
+    print(text)
+    write_results(text)
+    print(f"\nwrote {RESULTS}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
