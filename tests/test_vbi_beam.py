@@ -94,3 +94,14 @@ def test_rayleigh_damping_ratios():
 def test_beam_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         vbi.bridges.beam(**kwargs)
+
+
+def test_modal_damping_every_mode():
+    br = vbi.bridges.beam(spans=[L], EI=EI, mass_per_length=MU, n_elements=10,
+                          damping={"modal": 0.03})
+    f, ph = br.eigen(br.n_dof)
+    zeta = np.diag(ph.T @ br.C @ ph) / (2 * 2 * math.pi * f)
+    # C = M Phi diag(2 z w) Phi^T M is diagonal in the modes: round-off only
+    np.testing.assert_allclose(zeta, 0.03, rtol=1e-8)
+    sc = vbi.Scenario(bridge=br, vehicle=vbi.vehicles.moving_force(1e5), speed=20.0)
+    assert vbi.simulate(sc).metadata["bandwidth"] > 3  # dense C: full band

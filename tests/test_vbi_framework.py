@@ -229,3 +229,24 @@ def test_wk_digital_filter_gain(f):
     # bilinear transform frequency warping at f/fs <= 0.008: (pi f dt)^2/3 < 2e-4; the RMS
     # over a whole number of periods: 1e-3 leaves margin
     assert gain == pytest.approx(wk_gain(f), rel=2e-3)
+
+
+def test_tyre_envelopment_moving_average():
+    from vbi_backends.scenario import road_elevation
+
+    x = np.arange(0.0, 50.0, 0.01)
+    k = 2 * math.pi / 0.8  # 0.8 m wavelength
+    road = SimpleNamespace(x=x, z=1e-3 * np.sin(k * x))
+    lc = 0.3
+    xs = np.linspace(10.0, 11.0, 17)
+    z, _ = road_elevation(road, (), xs, np.zeros_like(xs), envelopment=lc)
+    # continuous moving average of a sinusoid: sin(k x) * sin(k lc/2) / (k lc/2); errors:
+    # linear interpolation of the 0.01 m sampled profile (k dx)^2/8 = 7.7e-4 of the
+    # amplitude, midpoint rule with 60 points (k h)^2/24 = 6e-5
+    expect = 1e-3 * np.sin(k * xs) * math.sin(k * lc / 2) / (k * lc / 2)
+    np.testing.assert_allclose(z, expect, atol=1e-3 * 1e-3)
+    assert np.max(np.abs(z)) < 0.9 * 1e-3  # visibly smoothed (factor 0.85)
+    # a bump shorter than the contact patch is flattened to height * length / lc (area)
+    bump = vbi.Bump(x=5.0, height=0.02, length=0.1, shape="rectangular")
+    zb, _ = road_elevation(None, [bump], np.array([5.0]), np.zeros(1), envelopment=0.4)
+    assert zb[0] == pytest.approx(0.02 * 0.1 / 0.4, rel=0.07)  # 16-point midpoint rule

@@ -178,19 +178,23 @@ def road_elevation(road: Any, bumps: Sequence[Bump], x: np.ndarray, y: np.ndarra
 
     Profiles and tracks are interpolated linearly in x (slope from
     :func:`numpy.gradient` of the profile); tracks linearly in y. With
-    ``envelopment > 0`` both are averaged over 9 points spanning the contact
-    length centred on ``x``.
+    ``envelopment = Lc > 0`` both are averaged over the contact length centred on
+    ``x`` (midpoint rule, at least 16 points and 2 per road sample).
     """
     x = np.asarray(x, dtype=float)
     y = np.broadcast_to(np.asarray(y, dtype=float), x.shape)
     if envelopment > 0:
-        off = np.linspace(-0.5, 0.5, 9) * envelopment
+        # midpoint rule over the contact length, at least 2 points per road sample
+        dxr = float(np.min(np.diff(np.asarray(road.x, dtype=float)))) if road is not None \
+            else envelopment / 16
+        n = max(16, math.ceil(2 * envelopment / dxr))
+        off = ((np.arange(n) + 0.5) / n - 0.5) * envelopment
         z = np.zeros_like(x)
         dz = np.zeros_like(x)
         for o in off:
             a, b = road_elevation(road, bumps, x + o, y, 0.0)
-            z += a / len(off)
-            dz += b / len(off)
+            z += a / n
+            dz += b / n
         return z, dz
     kind = _road_kind(road)
     z = np.zeros_like(x)

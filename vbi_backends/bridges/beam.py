@@ -16,8 +16,11 @@ rotational N m/rad springs; use ``math.inf`` for a rigid restraint).
 
 Damping: ``0`` (none), a ratio ``zeta`` or a pair ``(zeta1, zeta2)`` for
 Rayleigh damping ``C = a0 M + a1 K`` matching the ratios at modes 1 and 2, a
-dict ``{"zeta": z or (z1, z2), "modes": (i, j)}`` for other target modes, or
-``{"a0": ..., "a1": ...}`` for given coefficients (1/s and s).
+dict ``{"zeta": z or (z1, z2), "modes": (i, j)}`` for other target modes,
+``{"a0": ..., "a1": ...}`` for given coefficients (1/s and s), or
+``{"modal": z}`` for the same ratio ``z`` in EVERY mode,
+``C = M Phi diag(2 z w) Phi^T M`` (a dense matrix: fine for beams, whose
+matrices are small; the banded solver then uses the full band).
 
 Deck interpolation: the Hermite shape functions (displacement exact at the
 nodes for static point loads). Bending moment ``EI w''`` from the curvature of
@@ -308,6 +311,18 @@ def beam(spans: float | Sequence[float] = (25.0,), EI: float | Sequence[float] =
 
 
 def _apply_damping(br: BeamBridge, damping: Any) -> None:
+    if isinstance(damping, dict) and "modal" in damping:
+        extra = set(damping) - {"modal"}
+        if extra:
+            raise ValueError(f"damping: unknown key(s) {sorted(extra)} with 'modal'")
+        z = check_positive("damping modal ratio", damping["modal"], allow_zero=True)
+        import scipy.linalg as sla
+
+        lam, ph = sla.eigh(br.K.toarray(), br.M.toarray())
+        w = np.sqrt(np.clip(lam, 0.0, None))
+        mph = br.M @ ph
+        br.C = sp.csr_matrix(mph @ np.diag(2 * z * w) @ mph.T)
+        return
     if isinstance(damping, dict):
         if "a0" in damping or "a1" in damping:
             extra = set(damping) - {"a0", "a1"}
