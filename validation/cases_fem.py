@@ -1,0 +1,252 @@
+"""Verification cases for the bridge finite elements (plates, beams, OpenSees comparison)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._harness import Context, NotRun, Outcome, case, md_table, require
+
+# Navier plate used by the plate cases: 10 m x 5 m x 0.1 m concrete, all edges simply supported
+A, B, H, E, NU, RHO = 10.0, 5.0, 0.1, 3.0e10, 0.2, 2500.0
+D = E * H**3 / (12 * (1 - NU**2))
+
+
+def _navier_frequencies(k: int) -> list[tuple[float, int, int]]:
+    """Lowest ``k`` Kirchhoff plate frequencies (Hz) with their (m, n) half-wave numbers."""
+    f = [(math.pi / 2 * ((m / A) ** 2 + (n / B) ** 2) * math.sqrt(D / (RHO * H)), m, n)
+         for m in range(1, 12) for n in range(1, 12)]
+    return sorted(f)[:k]
+
+
+def _navier_center_deflection(q: float, terms: int = 199) -> float:
+    """Centre deflection (m, downward positive) of the plate under uniform pressure q (Pa)."""
+    s = 0.0
+    for m in range(1, terms + 1, 2):
+        for n in range(1, terms + 1, 2):
+            s += (-1) ** ((m + n) // 2 - 1) / (m * n * ((m / A) ** 2 + (n / B) ** 2) ** 2)
+    return 16 * q / (math.pi**6 * D) * s
+
+
+def _plate(mesh: tuple[int, int]):
+    slab = require("vbi_backends.bridges.deck", "slab")
+    return slab(length=A, width=B, thickness=H, E=E, nu=NU, density=RHO, mesh=mesh,
+                supports="edges")
+
+
+@case("plate-navier", "Bridge finite elements",
+      "MITC4 plate: Navier frequencies (6 modes) and static deflection",
+      "`bridges.slab(supports='edges')` 10 x 5 x 0.1 m: first 6 frequencies and the centre "
+      "deflection under uniform pressure (consistent point loads at element centres)",
+      "Navier double series of the Kirchhoff plate")
+def plate_navier(ctx: Context) -> Outcome:
+    import matplotlib.pyplot as plt
+
+    meshes = [(16, 8), (32, 16)] if ctx.quick else [(32, 16), (64, 32)]
+    ref = _navier_frequencies(6)
+    fr = np.array([r[0] for r in ref])
+    q = 1.0e4
+    w_ref = _navier_center_deflection(q)
+    f_by, w_by = [], []
+    for mesh in meshes:
+        br = _plate(mesh)
+        f_by.append(br.eigen(6)[0])
+        xc = 0.5 * (br.x_nodes[:-1] + br.x_nodes[1:])
+        yc = 0.5 * (br.y_nodes[:-1] + br.y_nodes[1:])
+        area = np.outer(np.diff(br.y_nodes), np.diff(br.x_nodes))
+        load = np.zeros(br.n_dof)
+        for j, y in enumerate(yc):
+            for i, x in enumerate(xc):
+                load += br.point_load(x, y, -q * area[j, i])
+        u = br.static(load)
+        row = br.deck_interpolation(np.array([A / 2]), np.array([0.0]))
+        w_by.append(-float((row @ u)[0]))
+    e_f = [np.abs(f / fr - 1) for f in f_by]
+    e_w = [abs(w / w_ref - 1) for w in w_by]
+    # O(h^2) element: the fine-mesh error is ~ 1/3 of the coarse-fine difference
+    # (Richardson); allow 1.5x for pre-asymptotic behaviour, plus 1e-3 for the
+    # Mindlin - Kirchhoff difference at h / lambda <= 0.02 (shear and rotary inertia)
+    tol_f = 1.5 * np.abs(f_by[1] - f_by[0]) / fr / 3 + 1e-3
+    tol_w = 1.5 * abs(w_by[1] - w_by[0]) / w_ref / 3 + 1e-3
+    ratio = max(float(np.max(e_f[1] / tol_f)), e_w[1] / tol_w)
+    rows = [[f"({r[1]},{r[2]})", r[0], f_by[0][k], f_by[1][k], e_f[1][k], tol_f[k]]
+            for k, r in enumerate(ref)]
+    rows.append(["w centre (m)", w_ref, w_by[0], w_by[1], e_w[1], tol_w])
+    fig, ax = plt.subplots(figsize=(5.5, 3))
+    ax.plot(np.arange(1, 7), 100 * e_f[0], "o-", label=f"mesh {meshes[0]}")
+    ax.plot(np.arange(1, 7), 100 * e_f[1], "s-", label=f"mesh {meshes[1]}")
+    ax.plot(np.arange(1, 7), 100 * tol_f, "k--", lw=0.8, label="tolerance (fine mesh)")
+    ax.set_xlabel("mode")
+    ax.set_ylabel("|f / f_Navier - 1|, %")
+    ax.set_yscale("log")
+    ax.legend(fontsize=7)
+    fname = ctx.savefig(fig, "plate_navier")
+    return Outcome(error=ratio, tolerance=1.0,
+                   error_label="max over modes and deflection of fine-mesh error / tolerance",
+                   tolerance_source="1.5 x Richardson estimate |f_h - f_2h| / 3 of an O(h^2) "
+                   "element + 1e-3 Mindlin-Kirchhoff allowance",
+                   figure=fname,
+                   tables=[md_table(["mode (m,n)", "Navier", f"mesh {meshes[0]}",
+                                     f"mesh {meshes[1]}", "rel. error (fine)", "tolerance"],
+                                    rows)])
+
+
+@case("mesh-convergence", "Bridge finite elements", "Mesh convergence orders",
+      "observed orders: MITC4 plate f(1,1), f(2,1) (meshes 4x2 ... 32x16, Richardson "
+      "self-convergence); Hermite beam "
+      "f3 (4 ... 32 elements) vs exact",
+      "theory: MITC4 O(h^2); Hermite cubic beam frequency O(h^4) vs "
+      "9 pi / (2 L^2) sqrt(EI / m)")
+def mesh_convergence(ctx: Context) -> Outcome:
+    import matplotlib.pyplot as plt
+
+    beam = require("vbi_backends.bridges", "beam")
+    meshes = [(4, 2), (8, 4), (16, 8), (32, 16)]
+    h = np.array([A / m[0] for m in meshes])
+    fvals: dict[str, list[float]] = {"plate f(1,1)": [], "plate f(2,1)": []}
+    for mesh in meshes:
+        br = _plate(mesh)
+        f = br.eigen(2)[0]
+        fvals["plate f(1,1)"].append(f[0])
+        fvals["plate f(2,1)"].append(f[1])
+    L, EI, m = 25.0, 4.865e10, 18358.0
+    nel = np.array([4, 8, 16, 32])
+    f3 = 9 * math.pi / (2 * L**2) * math.sqrt(EI / m)
+    eb = []
+    for n in nel:
+        fb = beam(spans=[L], EI=EI, mass_per_length=m, n_elements=int(n)).eigen(3)[0]
+        eb.append(abs(fb[2] / f3 - 1))
+    rows, worst = [], 0.0
+    fig, ax = plt.subplots(figsize=(5.5, 3.4))
+    for name, f in fvals.items():
+        f = np.array(f)
+        # self-convergence (Richardson): the limit of the Mindlin plate differs from the
+        # Kirchhoff (Navier) value by O((h/lambda)^2), so use differences between meshes
+        dfs = np.abs(np.diff(f))
+        p = math.log2(dfs[-2] / dfs[-1])
+        rows.append([name, 2.0, p, abs(p - 2.0)])
+        worst = max(worst, abs(p - 2.0))
+        ax.loglog(h[1:], dfs / f[-1], "o-", label=f"{name}: order {p:.2f}")
+    hb = L / nel
+    eb = np.array(eb)
+    pb = np.polyfit(np.log(hb[:3]), np.log(eb[:3]), 1)[0]
+    rows.append(["beam f3 (Hermite, consistent mass)", 4.0, pb, abs(pb - 4.0)])
+    worst = max(worst, abs(pb - 4.0))
+    ax.loglog(hb, eb, "s-", label=f"beam f3: slope {pb:.2f}")
+    ax.set_xlabel("element size, m")
+    ax.set_ylabel("relative change / error")
+    ax.legend(fontsize=7)
+    fname = ctx.savefig(fig, "mesh_convergence")
+    return Outcome(error=worst, tolerance=0.2,
+                   error_label="max |observed order - theoretical order|",
+                   tolerance_source="0.2 on a log-log slope fitted over 3 meshes in the "
+                   "asymptotic range (scikit-fem practice uses 0.1 with more meshes); the "
+                   "beam's finest mesh is excluded where its error nears round-off",
+                   figure=fname,
+                   tables=[md_table(["quantity", "theory", "observed", "|difference|"], rows)],
+                   notes=["beam errors: " + ", ".join(f"{n} el. {e:.2e}" for n, e in
+                                                      zip(nel, eb))])
+
+
+def _opensees_slab_frequencies(br, k: int = 6) -> np.ndarray:
+    """The same slab in OpenSees: ShellMITC4 + ElasticMembranePlateSection, hard line supports.
+
+    In-plane DOFs (ux, uy) and drilling (rz) are fixed everywhere (a flat plate's bending
+    is uncoupled from its membrane), so the model is the Reissner-Mindlin plate; the
+    ShellMITC4 mass is lumped translational.
+    """
+    try:
+        import openseespy.opensees as ops
+    except Exception as exc:
+        raise NotRun(f"openseespy not importable ({type(exc).__name__}: {exc}); "
+                     "pip install openseespy (needs libblas3 liblapack3)") from None
+    m = br.material
+    xg, yg = br.x_nodes, br.y_nodes
+    nxn = xg.size
+    ops.wipe()
+    ops.model("basic", "-ndm", 3, "-ndf", 6)
+    for j, y in enumerate(yg):
+        for i, x in enumerate(xg):
+            ops.node(1 + j * nxn + i, float(x), float(y), 0.0)
+    ops.section("ElasticMembranePlateSection", 1, m["E"], m["nu"], m["thickness"],
+                m["density"])
+    e = 1
+    for j in range(yg.size - 1):
+        for i in range(nxn - 1):
+            n1 = 1 + j * nxn + i
+            ops.element("ShellMITC4", e, n1, n1 + 1, n1 + 1 + nxn, n1 + nxn, 1)
+            e += 1
+    ist = {int(np.argmin(np.abs(xg - s))) for s in br.support_stations}
+    for j in range(yg.size):
+        for i in range(nxn):
+            sup = 1 if i in ist else 0
+            ops.fix(1 + j * nxn + i, 1, 1, sup, sup, 0, 1)
+    lam = np.array(ops.eigen(k))
+    ops.wipe()
+    return np.sqrt(lam) / (2 * math.pi)
+
+
+def _translational_frequencies(br, k: int = 6) -> np.ndarray:
+    """Frequencies of ``br`` with its rotary inertia removed (OpenSees' ShellMITC4 mass)."""
+    import scipy.sparse.linalg as spla
+
+    M = br.M.tolil(copy=True)
+    nodes = np.arange(br.x_nodes.size * br.y_nodes.size)
+    for loc in (1, 2):
+        d = br.mesh_dof(nodes, loc)
+        for kk in d[d >= 0]:
+            M[kk, kk] = 0.0
+    lam = spla.eigsh(br.K.tocsc(), k=k, M=M.tocsc(), sigma=0.0, which="LM")[0]
+    return np.sqrt(np.sort(lam)) / (2 * math.pi)
+
+
+@case("opensees-deck", "Bridge finite elements",
+      "Continuous slab deck vs OpenSees (first 6 modes)",
+      "preset `continuous_slab` (15 + 20 + 15 m, 10 m x 0.85 m) on two meshes, lumped mass",
+      "the same mesh in OpenSees (openseespy ShellMITC4, ElasticMembranePlateSection)")
+def opensees_deck(ctx: Context) -> Outcome:
+    import matplotlib.pyplot as plt
+
+    presets = require("vbi_backends.bridges.presets")
+    meshes = [(50, 10), (100, 20)] if ctx.quick else [(100, 20), (200, 40)]
+    ours, ours_tr, theirs = [], [], []
+    for mesh in meshes:
+        br = presets.continuous_slab(mesh=mesh, mass="lumped")
+        theirs.append(_opensees_slab_frequencies(br))
+        ours.append(br.eigen(6)[0])
+        ours_tr.append(_translational_frequencies(br))
+    d = [np.abs(a / b - 1) for a, b in zip(ours_tr, theirs)]
+    # both are O(h^2) MITC4 elements: their difference must shrink >= 3x when h halves
+    # (observed order >= log2 3 = 1.58), plus 1e-4 for the eigen-solver tolerances
+    tol = d[0] / 3 + 1e-4
+    ratio = float(np.max(d[1] / tol))
+    rot = np.abs(ours[1] / ours_tr[1] - 1)
+    dflt = presets.continuous_slab()
+    f_dflt = dflt.eigen(6)[0]
+    rows = [[k + 1, theirs[1][k], ours_tr[1][k], d[0][k], d[1][k], tol[k], ours[1][k], rot[k]]
+            for k in range(6)]
+    fig, ax = plt.subplots(figsize=(5.5, 3))
+    ax.plot(np.arange(1, 7), 100 * d[0], "o-", label=f"mesh {meshes[0]}")
+    ax.plot(np.arange(1, 7), 100 * d[1], "s-", label=f"mesh {meshes[1]}")
+    ax.plot(np.arange(1, 7), 100 * tol, "k--", lw=0.8, label="tolerance (fine mesh)")
+    ax.set_yscale("log")
+    ax.set_xlabel("mode")
+    ax.set_ylabel("|f / f_OpenSees - 1|, %")
+    ax.legend(fontsize=7)
+    fname = ctx.savefig(fig, "opensees_deck")
+    return Outcome(error=ratio, tolerance=1.0,
+                   error_label="max over modes of fine-mesh difference / tolerance",
+                   tolerance_source="difference of two O(h^2) discretisations must fall by "
+                   ">= 3x when h halves (d_coarse / 3) + 1e-4 eigen-solver allowance",
+                   figure=fname,
+                   tables=[md_table(["mode", f"OpenSees {meshes[1]} (Hz)",
+                                     "ours, same mass (Hz)", f"diff {meshes[0]}",
+                                     f"diff {meshes[1]}", "tolerance",
+                                     "ours + rotary inertia (Hz)", "rotary inertia effect"],
+                                    rows)],
+                   notes=["default preset mesh (50 x 10, consistent mass) frequencies: "
+                          + ", ".join(f"{v:.3f}" for v in f_dflt) + " Hz",
+                          "girder_bridge preset not compared with OpenSees (shell + offset "
+                          "frame girders not built in OpenSees here)"],
+                   data={"f_default": f_dflt.tolist()})
