@@ -213,3 +213,21 @@ def test_summary_and_figures_of_a_complete_study(tmp_path):
     report = (tmp_path / "o" / "report.md").read_text()
     for p in figs.values():
         assert p.stat().st_size > 1000 and f"figures/{p.name}" in report
+
+
+@pytest.mark.slow
+def test_dask_killed_worker_is_recorded_and_the_study_completes(tmp_path):
+    """A task that kills its Dask worker: Dask retries it on other workers, then raises
+    KilledWorker, which is recorded as the task's failure (about a minute: restarts)."""
+    distributed = pytest.importorskip("distributed")
+    bad = "0|22.5|isotropic|planar"
+    st = synthetic(samples=1, crash=[bad])
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        r = run_study(st, tmp_path, executor=client.get_executor(pure=False), progress=False,
+                      figures=False)
+    assert (r.n_ok, r.n_failed) == (st.n_tasks - 1, 1)
+    _, frows = read_csv(tmp_path / "failures.csv")
+    assert frows[0][:4] == ["0", "22.5", "isotropic", "planar"]
+    assert frows[0][4].startswith("KilledWorker")

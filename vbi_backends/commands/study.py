@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     max_in_flight = None
     if args.scheduler:
         client = connect_scheduler(args.scheduler, args.timeout)
-        executor = client.get_executor()
+        executor = client.get_executor(pure=False)   # every task is distinct; skip hashing
         nthreads = sum(client.nthreads().values()) or 1
         max_in_flight = 2 * nthreads
     try:
