@@ -225,3 +225,21 @@ def test_bad_input():
     with pytest.raises(ValueError, match="ONE separation"):
         x = np.arange(4096) * 0.1
         fit_coherence(b=[1.0, 2.0], measured=(x, np.sin(x), np.cos(x)))
+
+
+def test_published_table_matches_a_fresh_fit():
+    """docs/coherence.md: the per-w rows of the edge-matern table are reproducible."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "coherence.md").read_text()
+    rows = re.findall(r"^\| class C, w = ([\d.]+) \| (.*) \|$", doc, flags=re.M)
+    assert len(rows) == 4
+    for w, rest in rows:
+        cells = [c.strip() for c in rest.split("|")]
+        vals = [float(c.split("±")[0]) for c in cells[:4]]
+        f = fit_coherence(rs.ISO8608("C", w=float(w)), np.linspace(0.5, 3.0, 6))
+        got = [f.values[k] for k in ("w", "c0", "c1", "c2")]
+        # the table prints 5 decimals
+        np.testing.assert_allclose(got, vals, rtol=0, atol=6e-6)
+        assert f.max_error == pytest.approx(float(cells[4]), abs=6e-5)
