@@ -14,12 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from roadsurf.cli import build_main
+from vbi_backends.cli import main as MAIN
 
-# The `vbi` entry point is built exactly like this in vbi_backends/cli.py.
-MAIN = build_main("vbi", "vbi_backends.commands", "vbi")
-MAIN_CODE = ("import sys; from roadsurf.cli import build_main; "
-             "sys.exit(build_main('vbi', 'vbi_backends.commands', 'vbi')())")
+MAIN_CODE = "import sys; from vbi_backends.cli import main; sys.exit(main())"
 
 
 def synthetic_toml(path: Path, samples: int = 6, **task) -> Path:

@@ -35,7 +35,7 @@ def make(**changes):
 def test_demo_study_loads_and_is_small():
     st = load_study(None)
     assert st.source == str(demo_study_path())
-    assert 1 <= st.n_tasks <= 200
+    assert 1 <= st.n_tasks <= 1000          # ~0.1 s per crossing: about a minute on 2 cores
     assert set(st.descriptions) <= set(DESCRIPTIONS)
     assert st.reference in st.descriptions
 
@@ -126,3 +126,45 @@ def test_overrides_revalidate():
         st.with_overrides(samples=0)
     with pytest.raises(StudyError, match="cannot override"):
         st.with_overrides(bridge={})
+
+
+def _needs(study_backends):
+    import vbi_backends as vbi
+
+    missing = sorted(set(study_backends) - set(vbi.backends()))
+    if missing:
+        pytest.skip(f"backends {missing} are not available in this installation")
+
+
+@pytest.mark.parametrize("name", ["demo.toml", "fidelity.toml"])
+def test_shipped_studies_are_valid_and_runnable(name):
+    from vbi_backends.study.definition import tomllib
+    from vbi_backends.study.simulation import check_models
+
+    path = demo_study_path().with_name(name)
+    _needs(tomllib.loads(path.read_text())["grid"]["backends"])
+    st = load_study(path)
+    check_models(st)          # bridge, vehicle, backend options, time step, dx
+    assert st.n_tasks == (st.samples * len(st.speeds) * len(st.descriptions)
+                          * len(st.backends))
+
+
+def test_the_documented_study_file_is_valid(tmp_path):
+    """The TOML example of docs/studies.md (minus its hypothetical [task]) validates."""
+    import re
+    from pathlib import Path
+
+    from vbi_backends.study.definition import tomllib
+    from vbi_backends.study.simulation import check_models
+
+    doc = (Path(__file__).parents[1] / "docs" / "studies.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", doc, re.S).group(1)
+    block = block.split("[task]")[0]
+    data = tomllib.loads(block)
+    _needs(data["grid"]["backends"])
+    p = tmp_path / "doc.toml"
+    p.write_text(block)
+    st = load_study(p)
+    check_models(st)
+    assert st.metric_names[:2] == ("daf_deflection", "daf_deflection@6.25m")
+    assert st.bumps == ({"x": 40.0, "height": 0.02, "length": 0.5},)
