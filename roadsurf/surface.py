@@ -801,6 +801,25 @@ def _kernels() -> tuple[Any, Any, Any]:
 _KERNELS: tuple[Any, Any, Any] | None = None
 
 
+def _uniform_step(x: np.ndarray, rtol: float = 1e-9) -> float | None:
+    """The step of a uniformly spaced increasing ``x`` (within ``rtol * dx``), else None.
+
+    Checked in chunks, so that long roads need no temporary of the size of ``x``.
+    """
+    if x.size < 2:
+        return None
+    dx = float((x[-1] - x[0]) / (x.size - 1))
+    if not dx > 0:
+        return None
+    ch = 1 << 16
+    for i0 in range(0, x.size, ch):
+        i1 = min(x.size, i0 + ch)
+        ref = x[0] + np.arange(i0, i1) * dx
+        if np.max(np.abs(x[i0:i1] - ref)) > rtol * dx:
+            return None
+    return dx
+
+
 def evaluate_modes(modes: Modes, x: Any, y: Any, *, grid: bool = True) -> np.ndarray:
     """Sum the plane waves ``modes`` at the given points (numba, parallel).
 
@@ -830,12 +849,8 @@ def evaluate_modes(modes: Modes, x: Any, y: Any, *, grid: bool = True) -> np.nda
         out = np.empty((ya.size, xa.size))
         if xa.size == 0 or ya.size == 0:
             return out
-        uniform = False
-        if xa.size >= 2:
-            dx = (xa[-1] - xa[0]) / (xa.size - 1)
-            ref = xa[0] + np.arange(xa.size) * dx
-            uniform = dx > 0 and bool(np.max(np.abs(xa - ref)) <= 1e-9 * abs(dx))
-        if uniform:
+        dx = _uniform_step(xa)
+        if dx is not None:
             sum_rows(float(xa[0]), float(dx), int(xa.size), np.ascontiguousarray(ya), *args, out)
         else:
             sum_grid(np.ascontiguousarray(xa), np.ascontiguousarray(ya), *args, out)

@@ -373,13 +373,15 @@ def test_long_pair_of_tracks_in_bounded_memory():
 def test_fifty_km_pair_of_tracks():
     psd = rs.ISO8608("C")
     x = np.arange(1_000_001) * 0.05
+    surface_at(psd, x[:10], [0.0], seed=2)             # compile / warm caches first
     tracemalloc.start()
     try:
+        base = tracemalloc.get_traced_memory()[0]
         z = surface_at(psd, x, [-0.915, 0.915], seed=2)
-        peak = tracemalloc.get_traced_memory()[1]
+        peak = tracemalloc.get_traced_memory()[1] - base
     finally:
         tracemalloc.stop()
-    assert peak < 1.5 * z.nbytes + 8e6 + x.nbytes
+    assert peak < 1.5 * z.nbytes + 8e6  # a 1.83 m grid at dy = 0.05 would be 300 MB
     iso = isotropic_spectrum(psd)
     # 50 km holds ~550 of the longest (91 m) waves: sample variance within ~10 %
     assert np.var(z) == pytest.approx(iso.variance, rel=0.2)
