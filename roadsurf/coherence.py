@@ -110,9 +110,13 @@ def matern_coherence(x: Any, w: float) -> np.ndarray:
 
 
 def _as_b(b: Any) -> np.ndarray:
-    a = np.asarray(b, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"b must be finite lateral separations (m); got {b!r}")
+    try:
+        a = np.asarray(b, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"b must be lateral separations in m (numbers); got {b!r}") from None
+    if not np.all(np.isfinite(a)) or np.any(a < 0):
+        raise ValueError(f"b must be finite lateral separations >= 0 (m), e.g. |y_i - y_j|; "
+                         f"got {b!r}")
     return a
 
 
@@ -245,8 +249,8 @@ def cross_psd(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto",
     n : array_like
         Spatial frequencies, cycles/m, > 0. Broadcast against ``b``.
     b : array_like
-        Lateral separations, m (finite; the result is even in ``b``, so a signed
-        offset difference is accepted).
+        Lateral separations ``|y_i - y_j|``, m (finite, >= 0; a negative value
+        is rejected rather than silently folded: the physics is even in ``b``).
     method : {"auto", "j1", "quad"}
         ``"auto"``: the exact Matern form when ``n_max = inf`` and ``Gd`` is a
         power law, otherwise the J1 route (module docstring).
@@ -319,7 +323,7 @@ def coherence(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto") -> np.ndarr
     n : array_like
         Spatial frequencies, cycles/m (> 0), broadcast against ``b``.
     b : array_like
-        Lateral separations, m (even in ``b``).
+        Lateral separations, m (finite, >= 0).
     method : {"auto", "j1", "quad"}
         See :func:`cross_psd`.
 
@@ -694,7 +698,7 @@ class CoherenceFit:
         n : array_like
             Spatial frequency, cycles/m (> 0).
         b : array_like
-            Separation, m (finite; even in ``b``).
+            Separation, m (finite, >= 0).
         """
         nn, bb = np.broadcast_arrays(_as_n(n), _as_b(b))
         x = 2 * math.pi * nn * np.abs(bb)

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy import special
+from scipy import integrate, special
 
 import roadsurf as rs
 from roadsurf.coherence import (
@@ -71,7 +71,25 @@ def test_limits_and_symmetry():
     np.testing.assert_array_equal(coherence(psd, n, 0.0), np.ones_like(n))
     b = np.array([0.3, 1.0, 2.5])
     g = coherence(psd, n[:, None], b)
-    np.testing.assert_array_equal(g, coherence(psd, n[:, None], -b))
+    # symmetry in b: the mirrored pair of lines (offsets swapped in sign) is the same
+    # configuration -- tracks at [0, +b] and [0, -b] get the same second track
+    for bb in (0.9, 1.83):
+        t_pos = rs.tracks(psd, [0.0, bb], 100.0, 0.05, seed=4)
+        t_neg = rs.tracks(psd, [0.0, -bb], 100.0, 0.05, seed=4)
+        np.testing.assert_array_equal(t_pos.z, t_neg.z)
+    # and the defining integral evaluated with the SIGNED separation (test-side quad,
+    # m = M sin(th) removes the edge singularity) equals the library's value at |b|
+    iso = isotropic_spectrum(psd)
+    nv, bv = 0.2, -1.3
+    big_m = math.sqrt(psd.n_max**2 - nv**2)
+
+    def f(th: float) -> float:
+        m = big_m * math.sin(th)
+        return 4 * float(iso(np.array([math.hypot(nv, m)]))[0]) * math.cos(
+            2 * math.pi * m * bv) * big_m * math.cos(th)
+
+    ref, _ = integrate.quad(f, 0.0, math.pi / 2, limit=800, epsrel=1e-11)
+    assert coherence(psd, nv, abs(bv)) == pytest.approx(ref / psd(nv), abs=1e-8)
     assert np.all(np.abs(g) <= 1.0)
     # gamma -> 0 as x grows: the Matern part vanishes and the band-edge part is bounded
     # by (n / n_max)^w (1 + 1/(2 pi b n_max)) (two-term asymptotics, see the docs)
@@ -208,6 +226,10 @@ def test_bad_input():
     psd = rs.ISO8608("C")
     with pytest.raises(ValueError, match="b must be finite"):
         coherence(psd, 0.1, np.nan)
+    with pytest.raises(ValueError, match=">= 0"):
+        coherence(psd, 0.1, -1.0)
+    with pytest.raises(ValueError, match=">= 0"):
+        cross_psd(psd, [0.1, 0.2], [1.0, -0.5])
     with pytest.raises(ValueError, match="n must"):
         coherence(psd, -0.1, 1.0)
     with pytest.raises(ValueError, match="b must be finite positive"):
