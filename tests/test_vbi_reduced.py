@@ -116,8 +116,9 @@ def test_sprung_mass_vs_modal_solve_ivp(beam50, sprung_reference, backend):
     np.testing.assert_allclose(res.contact_force[on, 0], mv * g + kv * (w_wheel - z), rtol=1e-9)
 
 
-@pytest.mark.parametrize("vehicle", ["force", "sprung"])
-def test_newmark_time_step_convergence_order_two(vehicle):
+@pytest.mark.parametrize("vehicle, alpha", [("force", 0.0), ("sprung", 0.0),
+                                            ("sprung", -0.1)])
+def test_newmark_time_step_convergence_order_two(vehicle, alpha):
     br = vbi.bridges.beam(spans=[L], EI=EI, mass_per_length=MU, n_elements=20)
     _, ph = br.eigen(1)
     proj = br.M @ ph[:, 0]  # first modal coordinate (M-orthonormal shapes)
@@ -125,7 +126,7 @@ def test_newmark_time_step_convergence_order_two(vehicle):
 
     def run(dt):
         sc = vbi.Scenario(bridge=br, vehicle=veh, speed=25.0, retained_modes=1, dt=dt)
-        return vbi.simulate(sc, "planar", store_dofs=True)
+        return vbi.simulate(sc, "planar", store_dofs=True, alpha=alpha)
 
     dt0 = run(None).metadata["dt_max"]
     ref = run(dt0 / 256).dof_history @ proj
@@ -137,7 +138,8 @@ def test_newmark_time_step_convergence_order_two(vehicle):
         n = min(len(a), len(b))
         errs.append(np.max(np.abs(a[:n] - b[:n])))
     slope = np.polyfit(np.log(np.array(ks, float) ** -1), np.log(errs), 1)[0]
-    # Newmark average acceleration is second order. Measured on the first modal coordinate:
+    # Newmark average acceleration and HHT-alpha are second order (measured 1.99-2.00).
+    # Measured on the first modal coordinate:
     # the nodal history also contains FE modes with w dt >> 1 that the trapezoidal rule
     # does not resolve (not in its asymptotic range), which would mask the order.
     assert abs(slope - 2.0) < 0.1, (slope, errs)
