@@ -95,6 +95,7 @@ def test_metric_names_with_points():
     ({"study__seed": -1}, "seed must be an integer >= 0"),
     ({"summary": {"reference": "surface"}}, "reference must be one of the study's"),
     ({"summary": {"confidence": 1.5}}, r"confidence must be in \(0, 1\)"),
+    ({"summary": {"reference_backend": "modal"}}, "reference_backend must be one of"),
     ({"outputs": {"quantities": ["daf"]}}, "unknown quantity 'daf'"),
     ({"outputs": {"points": ["quarter"]}}, "points"),
     ({"task": {"function": "no_such_module_xyz:f"}}, "cannot be imported"),

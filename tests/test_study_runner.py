@@ -209,7 +209,7 @@ def test_summary_and_figures_of_a_complete_study(tmp_path):
     assert all(math.isfinite(float(r[i])) for r in rows)
     figs = {k: p for k, p in r.outputs.items() if k.startswith("fig_")}
     assert set(figs) == {"fig_daf_descriptions", "fig_daf_backends", "fig_histograms",
-                         "fig_paired", "fig_comfort"}
+                         "fig_paired", "fig_backends_paired", "fig_comfort"}
     report = (tmp_path / "o" / "report.md").read_text()
     for p in figs.values():
         assert p.stat().st_size > 1000 and f"figures/{p.name}" in report

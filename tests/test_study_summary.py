@@ -102,6 +102,15 @@ def test_summary_csv_against_numpy(tmp_path):
             rtol=1e-12, atol=1e-15)
         if d == "isotropic":
             assert got["diff_mean"] == 0.0 and got["diff_std"] == 0.0
+        # paired difference against the reference backend (default: the first listed)
+        assert r[col["reference_backend"]] == "planar"
+        bref = np.array([table[(i, v, d, "planar", n)] for i in range(st.samples)])
+        db = x - bref
+        bhalf = t90 * db.std(ddof=1) / np.sqrt(st.samples)
+        np.testing.assert_allclose(
+            [float(r[col[h]]) for h in ("bdiff_mean", "bdiff_std", "bdiff_low", "bdiff_high")],
+            [db.mean(), db.std(ddof=1), db.mean() - bhalf, db.mean() + bhalf],
+            rtol=1e-12, atol=1e-15)
 
 
 def test_pairing_makes_the_intervals_tight(tmp_path):

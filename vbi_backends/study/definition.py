@@ -74,7 +74,7 @@ _STUDY_KEYS = ("name", "title", "seed", "samples")
 _GRID_KEYS = ("speeds", "descriptions", "backends")
 _ROAD_KEYS = ("class", "gd0", "w", "n0", "n_min", "n_max", "psd", "dx", "approach")
 _OUTPUT_KEYS = ("quantities", "points", "time_histories")
-_SUMMARY_KEYS = ("reference", "confidence", "percentiles")
+_SUMMARY_KEYS = ("reference", "reference_backend", "confidence", "percentiles")
 #: Scenario settings a study may set (``extra_time`` is excluded: the road length
 #: would then depend on the speed, breaking the pairing of samples across speeds).
 _SCENARIO_KEYS = ("dt", "envelopment", "retained_modes", "gravity")
@@ -172,6 +172,9 @@ class Study:
         Also store the time histories of every task (NPZ files).
     reference : str
         Reference description of the paired differences in the summary.
+    reference_backend : str
+        Reference backend of the paired backend differences (default: the
+        first backend listed, so list the most faithful model first).
     confidence : float
         Confidence level of the paired-difference intervals (0 < c < 1).
     percentiles : tuple of float
@@ -198,6 +201,7 @@ class Study:
     points: tuple[Any, ...] = ("midspan",)
     time_histories: bool = False
     reference: str = ""
+    reference_backend: str = ""
     confidence: float = 0.95
     percentiles: tuple[float, ...] = (5.0, 50.0, 95.0)
     backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -315,6 +319,11 @@ class Study:
         if reference not in descriptions:
             raise StudyError(f"[summary] reference must be one of the study's descriptions "
                              f"({', '.join(repr(d) for d in descriptions)}); got {reference!r}")
+        reference_backend = str(summ.get("reference_backend", backends[0]))
+        if reference_backend not in backends:
+            raise StudyError(f"[summary] reference_backend must be one of the study's backends "
+                             f"({', '.join(repr(b) for b in backends)}); "
+                             f"got {reference_backend!r}")
         confidence = _positive("[summary] confidence", summ.get("confidence", 0.95))
         if not confidence < 1:
             raise StudyError(f"[summary] confidence must be in (0, 1); got {confidence!r}")
@@ -346,6 +355,7 @@ class Study:
                    vehicle=vehicle, bumps=bumps, scenario=scenario, quantities=quantities,
                    points=tuple(points),
                    time_histories=time_histories, reference=reference,
+                   reference_backend=reference_backend,
                    confidence=confidence, percentiles=percentiles,
                    backend_options=backend_options, task=task, source=source)
 
@@ -362,7 +372,9 @@ class Study:
             "scenario": dict(self.scenario),
             "outputs": {"quantities": list(self.quantities), "points": list(self.points),
                         "time_histories": self.time_histories},
-            "summary": {"reference": self.reference, "confidence": self.confidence,
+            "summary": {"reference": self.reference,
+                        "reference_backend": self.reference_backend,
+                        "confidence": self.confidence,
                         "percentiles": list(self.percentiles)},
             "backend_options": {k: dict(v) for k, v in self.backend_options.items()},
             "task": dict(self.task),
@@ -425,11 +437,12 @@ class Study:
         """A copy with some grid/summary values replaced, re-validated.
 
         Keyword names: ``samples``, ``speeds``, ``descriptions``, ``backends``,
-        ``seed``, ``reference``.
+        ``seed``, ``reference``, ``reference_backend``.
         """
         d = self.to_dict()
         where = {"samples": "study", "seed": "study", "speeds": "grid",
-                 "descriptions": "grid", "backends": "grid", "reference": "summary"}
+                 "descriptions": "grid", "backends": "grid", "reference": "summary",
+                 "reference_backend": "summary"}
         for k, v in changes.items():
             if k not in where:
                 raise StudyError(f"cannot override {k!r}; allowed: "
@@ -438,6 +451,9 @@ class Study:
         if "reference" not in changes and d["summary"]["reference"] not in d["grid"][
                 "descriptions"]:
             d["summary"].pop("reference")
+        if "reference_backend" not in changes and d["summary"]["reference_backend"] not in d[
+                "grid"]["backends"]:
+            d["summary"].pop("reference_backend")
         return Study.from_dict(d, source=self.source)
 
     def task_function(self) -> Callable[..., Any]:

@@ -188,6 +188,32 @@ def _figures(study: Study, rows: Sequence[dict[str, Any]], summary: list[dict[st
             fig.suptitle(f"paired difference vs '{study.reference}' with "
                          f"{study.confidence:.0%} confidence interval")
             out["fig_paired"] = _save(fig, figdir / "paired_differences.png")
+        # Paired differences against the reference backend (model fidelity).
+        rb = study.reference_backend
+        others_b = [b for b in study.backends if b != rb]
+        if others_b:
+            fig, axes = _grid_fig(len(study.descriptions))
+            cols = _colors(len(study.backends))
+            for ax, d in zip(axes, study.descriptions):
+                for b, c in zip(study.backends, cols):
+                    if b == rb:
+                        continue
+                    s = [r for r in summary if r["metric"] == m and r["backend"] == b
+                         and r["description"] == d]
+                    vs = np.array([r["speed"] for r in s])
+                    mu = np.array([r["bdiff_mean"] for r in s])
+                    err = np.array([[r["bdiff_mean"] - r["bdiff_low"] for r in s],
+                                    [r["bdiff_high"] - r["bdiff_mean"] for r in s]])
+                    ax.errorbar(vs, mu, yerr=err, fmt="o-", color=c, capsize=3, ms=4,
+                                label=f"{b} - {rb}")
+                ax.axhline(0.0, color="k", lw=0.8)
+                ax.set(title=f"road: {d}", xlabel="speed (m/s)",
+                       ylabel=f"paired difference of {m}")
+                ax.grid(alpha=0.3)
+                ax.legend(fontsize=8)
+            fig.suptitle(f"model fidelity: paired difference vs backend '{rb}' with "
+                         f"{study.confidence:.0%} confidence interval")
+            out["fig_backends_paired"] = _save(fig, figdir / "backend_differences.png")
     comfort = [n for n in ("body_acc_rms_wk", "body_acc_rms") if n in names]
     if comfort:
         fig, axes = _grid_fig(len(comfort) * len(study.backends))
@@ -249,23 +275,25 @@ def _write_report(study: Study, rows: Sequence[dict[str, Any]], summary: list[di
     key = [n for n in study.metric_names if n.startswith("daf_")][:2]
     key += [n for n in ("body_acc_rms_wk", "max_contact_force") if n in study.metric_names]
     pct = [f"p{p:g}" for p in study.percentiles]
+    rb = study.reference_backend
     for m in key:
         lines += [f"## {m}", "",
-                  f"Mean, standard deviation, percentiles, and the paired difference against "
-                  f"`{study.reference}` with its {study.confidence:.0%} confidence interval.",
+                  f"Mean, standard deviation, percentiles, and the paired differences against "
+                  f"the reference description `{study.reference}` and the reference backend "
+                  f"`{rb}`, with their {study.confidence:.0%} confidence intervals.",
                   "",
                   "| speed (m/s) | description | backend | n | mean | std | "
-                  + " | ".join(pct) + " | diff | CI |",
-                  "|" + "---|" * (8 + len(pct))]
+                  + " | ".join(pct) + f" | - {study.reference} | CI | - {rb} | CI |",
+                  "|" + "---|" * (10 + len(pct))]
         for r in summary:
             if r["metric"] != m:
                 continue
-            ci = ("" if r["description"] == study.reference or math.isnan(r["diff_low"])
-                  else f"[{_g(r['diff_low'])}, {_g(r['diff_high'])}]")
-            diff = "" if r["description"] == study.reference else _g(r["diff_mean"])
+            diff, ci = _diff(r, "diff", r["description"] == study.reference)
+            bdiff, bci = _diff(r, "bdiff", r["backend"] == rb)
             lines.append(f"| {r['speed']:g} | {r['description']} | {r['backend']} | {r['n']} | "
                          f"{_g(r['mean'])} | {_g(r['std'])} | "
-                         + " | ".join(_g(r[p]) for p in pct) + f" | {diff} | {ci} |")
+                         + " | ".join(_g(r[p]) for p in pct)
+                         + f" | {diff} | {ci} | {bdiff} | {bci} |")
         lines.append("")
     figs = [(k, p) for k, p in out.items() if k.startswith("fig_")]
     if figs:
@@ -274,6 +302,8 @@ def _write_report(study: Study, rows: Sequence[dict[str, Any]], summary: list[di
                   "fig_daf_backends": "DAF vs speed per backend",
                   "fig_histograms": "DAF histograms at the highest speed",
                   "fig_paired": "Paired differences against the reference description",
+                  "fig_backends_paired": "Model fidelity: paired differences against the "
+                                         "reference backend",
                   "fig_comfort": "Vehicle comfort"}
         for k, p in figs:
             lines += [f"### {titles.get(k, k)}", "",
@@ -289,6 +319,14 @@ def _write_report(study: Study, rows: Sequence[dict[str, Any]], summary: list[di
         lines.append("")
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines), encoding="utf-8")
+
+
+def _diff(r: dict[str, Any], prefix: str, is_reference: bool) -> tuple[str, str]:
+    if is_reference:
+        return "", ""
+    lo, hi = r[f"{prefix}_low"], r[f"{prefix}_high"]
+    ci = "" if math.isnan(lo) else f"[{_g(lo)}, {_g(hi)}]"
+    return _g(r[f"{prefix}_mean"]), ci
 
 
 def _kv(d: dict[str, Any]) -> str:

@@ -12,7 +12,9 @@ percentiles (numpy's default linear interpolation), and the *paired* difference
 against the reference description at the same speed, backend and sample:
 ``d_i = x_i - x_ref,i`` over the samples where both tasks succeeded, with its
 mean, standard deviation and the Student-t confidence interval
-``mean(d) +- t_{(1+c)/2, m-1} std(d) / sqrt(m)``.
+``mean(d) +- t_{(1+c)/2, m-1} std(d) / sqrt(m)``; and likewise the paired
+difference against the reference BACKEND at the same speed, description and
+sample (columns ``reference_backend, n_pairs_backend, bdiff_*``).
 """
 
 from __future__ import annotations
@@ -113,14 +115,17 @@ def summarize(study: Study, rows: Sequence[dict[str, Any]]) -> tuple[list[str], 
     -------
     header : list of str
         ``speed, description, backend, metric, n, mean, std, p<q>..., reference,
-        n_pairs, diff_mean, diff_std, diff_low, diff_high``.
+        n_pairs, diff_mean, diff_std, diff_low, diff_high, reference_backend,
+        n_pairs_backend, bdiff_mean, bdiff_std, bdiff_low, bdiff_high``.
     body : list of rows
         In grid order (speed, description, backend), metrics in output order.
     """
     names = metrics_table(study, rows)[0][5:]
     pct = [f"p{p:g}" for p in study.percentiles]
     header = ["speed", "description", "backend", "metric", "n", "mean", "std", *pct,
-              "reference", "n_pairs", "diff_mean", "diff_std", "diff_low", "diff_high"]
+              "reference", "n_pairs", "diff_mean", "diff_std", "diff_low", "diff_high",
+              "reference_backend", "n_pairs_backend", "bdiff_mean", "bdiff_std", "bdiff_low",
+              "bdiff_high"]
     samples = range(study.samples)
     body: list[list] = []
     cols = {n: _column(rows, n) for n in names}
@@ -140,8 +145,12 @@ def summarize(study: Study, rows: Sequence[dict[str, Any]]) -> tuple[list[str], 
                     else:
                         mean, std, qs = math.nan, math.nan, [math.nan] * len(pct)
                     pdiff = paired_difference(x, ref, study.confidence)
+                    rb = study.reference_backend
+                    bref = np.array([col.get((i, v, d, rb), math.nan) for i in samples])
+                    bdiff = paired_difference(x, bref, study.confidence)
                     body.append([v, d, b, n, int(ok.size), mean, std, *qs, study.reference,
-                                 pdiff.n, pdiff.mean, pdiff.std, pdiff.low, pdiff.high])
+                                 pdiff.n, pdiff.mean, pdiff.std, pdiff.low, pdiff.high,
+                                 rb, bdiff.n, bdiff.mean, bdiff.std, bdiff.low, bdiff.high])
     return header, body
 
 
