@@ -335,6 +335,24 @@ def test_randomization_chunks_are_seamless_and_kernels_agree():
     np.testing.assert_array_equal(s.z[[0, 12]], whole)
 
 
+def test_randomization_is_bit_identical_whatever_the_number_of_threads():
+    import numba
+
+    psd = rs.ISO8608("C")
+    x = np.arange(3000) * 0.05
+    y = np.array([-0.915, 0.915])
+    xp, yp = np.random.default_rng(1).uniform([0, -2], [150, 2], (777, 2)).T
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = (surface_at(psd, x, y, seed=9), surface_at(psd, xp, yp, seed=9, grid=False))
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        many = (surface_at(psd, x, y, seed=9), surface_at(psd, xp, yp, seed=9, grid=False))
+    finally:
+        numba.set_num_threads(before)
+    assert np.array_equal(one[0], many[0]) and np.array_equal(one[1], many[1])
+
+
 def test_point_kernel_accuracy_far_from_the_origin():
     """The point kernel (exact period reduction + degree-19 sine polynomial) against
     the row kernel (libm sin/cos anchors) 50 km down the road: agreement to the
