@@ -42,7 +42,8 @@ Closed forms
 Every supported spectrum is reduced to a piecewise power law
 ``Gd = c_i n^-w_i`` on segments ``[a_i, b_i]`` (exact for ISO 8608, two-slope
 and log-log tabulated spectra; a generic :class:`~roadsurf.psd.RoadPSD`
-subclass is tabulated at 1025 log-spaced points). Each segment contributes
+subclass is tabulated at 1025 log-spaced points, which gives ``S2r`` to about
+1e-4 relative: the derivative of the interpolant is first-order accurate). Each segment contributes
 
     w_i c_i / (2 pi) k^-(w_i+1) * integral_{max(a_i,k)/k}^{b_i/k} u^-(w_i+1) / sqrt(u^2 - 1) du
 
@@ -291,7 +292,7 @@ class IsotropicSpectrum:
         uniformly). Monotone piecewise-linear interpolation on a 6000-point
         table graded towards both band ends (where ``P`` behaves like
         ``(k - n_min)`` and ``sqrt(n_max - k)``: in the ``q`` variable the
-        inverse is smooth); relative accuracy of ``P(ppf(q))`` about 1e-7
+        inverse is smooth); ``|P(ppf(q)) / variance - q|`` is about 2e-6
         (checked in the tests).
 
         Parameters

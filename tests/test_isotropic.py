@@ -179,3 +179,36 @@ def test_bad_input():
     unb = isotropic_spectrum(rs.ISO8608("C", n_min=0.0))
     with pytest.raises(ValueError, match="band-limited"):
         unb.variance  # noqa: B018
+
+
+def test_two_slope_unbounded_above_kink_is_the_power_law():
+    """For k > n0 only the w2 branch of Gd enters the inverse Abel integral."""
+    psd = rs.TwoSlopePSD(gd0=256e-6, w1=2.0, w2=1.5, n0=0.1, n_min=0.0, n_max=math.inf)
+    s2 = isotropic_spectrum(psd)
+    w, c = 1.5, 256e-6 * 0.1**1.5
+    k = np.array([0.11, 0.5, 3.0, 20.0])
+    exact = c * special.gamma((w + 1) / 2) / (2 * math.sqrt(math.pi) * special.gamma(w / 2))
+    np.testing.assert_allclose(s2(k), exact * k ** -(w + 1), rtol=1e-12)
+    assert s2(0.05) > exact * 0.05 ** -(w + 1)  # steeper w1 branch below n0 adds power
+
+
+class _Lorentz(rs.RoadPSD):
+    """A smooth non-power-law spectrum (generic subclass path)."""
+
+    def __init__(self) -> None:
+        self._set_band(0.02, 2.0)
+
+    def _shape(self, n):
+        return 1e-5 / (n**2 + 0.05**2)
+
+    def to_dict(self):
+        return {"type": "Lorentz"}
+
+
+def test_generic_subclass_tabulated_route():
+    psd = _Lorentz()
+    s2 = isotropic_spectrum(psd)
+    for k in [0.02, 0.05, 0.3, 1.5, 1.99]:
+        # 1025-point log-log tabulation: S2r depends on Gd', whose interpolant is only
+        # first-order accurate (dlog n = 4.5e-3): ~1e-4 relative next to n_min, less above
+        assert s2(k) == pytest.approx(direct_inverse(psd, k), rel=2e-4)
