@@ -119,3 +119,16 @@ def test_run_example_and_road_file(tmp_path, capsys):
     sc, _, _ = load_scenario(sc_path)
     np.testing.assert_array_equal(sc.road.x, x)
     assert main(["run", str(sc_path)]) == 0
+
+
+def test_docs_quick_tour_runs(tmp_path):
+    """The first Python example of docs/vbi.md runs as written."""
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "vbi.md"
+    text = doc.read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    ns = {"tmp": tmp_path}
+    exec(compile(code, str(doc), "exec"), ns)
+    assert ns["res"].daf() > 1.0
+    assert (tmp_path / "r.npz").exists()
