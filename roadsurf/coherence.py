@@ -806,9 +806,10 @@ def fit_coherence(psd: RoadPSD | None = None, b: Any = None, model: str = "edge-
         A name from :func:`coherence_models` (default ``"edge-matern"``, the
         most accurate for band-limited spectra).
     n : array_like, optional
-        Fit frequencies, cycles/m. Default: 200 log-spaced values over the
-        band ``[n_min, n_max]`` (semi-analytical) or the Welch frequencies in
-        ``[2/segment, 0.8 Nyquist]`` (measured).
+        Semi-analytical: the fit frequencies, cycles/m (default 200 log-spaced
+        values over the band ``[n_min, n_max]``). Measured: only its range
+        ``[min(n), max(n)]`` is used, to restrict the Welch frequencies (default
+        all resolved ones, ``[2/segment, 0.8 Nyquist]``).
     measured : (x, z_left, z_right), optional
         Fit the Welch coherence of a measured pair instead
         (:func:`estimate_coherence`), weighted by 1/sigma.
