@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -170,10 +170,10 @@ class IsotropicSpectrum:
     n_min: float
     n_max: float
     edge: float
-    _a: np.ndarray
-    _b: np.ndarray
-    _c: np.ndarray
-    _w: np.ndarray
+    _a: np.ndarray = field(repr=False)
+    _b: np.ndarray = field(repr=False)
+    _c: np.ndarray = field(repr=False)
+    _w: np.ndarray = field(repr=False)
 
     # ------------------------------------------------------------------ density
     def __call__(self, kappa: Any) -> np.ndarray:
