@@ -25,6 +25,7 @@ from __future__ import annotations
 import copy
 import os
 import platform
+import sqlite3
 import tempfile
 import time
 from pathlib import Path
@@ -62,12 +63,19 @@ def bare_loop(st: Study, fn) -> float:
     return time.perf_counter() - t0
 
 
+LAST_BUSY = [0.0]
+
+
 def runner(st: Study, workers: int, **kw) -> float:
+    """Wall time of run_study; LAST_BUSY[0] = sum of the task times inside the workers."""
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         r = run_study(st, Path(tmp) / "out", workers=workers, progress=False, figures=False,
                       **kw)
         el = time.perf_counter() - t0
+        conn = sqlite3.connect(Path(tmp) / "out" / "study.sqlite")
+        LAST_BUSY[0] = conn.execute("SELECT SUM(elapsed) FROM attempts").fetchone()[0]
+        conn.close()
     assert r.n_ok == st.n_tasks, r
     return el
 
@@ -104,7 +112,7 @@ def main() -> None:
     t_bare = bare_loop(cpu, lambda s, k: synthetic_task(s, k, work=work))
     t1 = runner(cpu, 1)
     t2 = runner(cpu, 2)
-    lines.append(("CPU-bound synthetic task", cpu.n_tasks, t_bare, t1, t2))
+    lines.append(("CPU-bound synthetic task", cpu.n_tasks, t_bare, t1, t2, LAST_BUSY[0]))
     # 1b. The real simulation (warm: numba kernels compiled once in this process; the
     # forked workers inherit them).
     real = study(None)
@@ -112,7 +120,8 @@ def main() -> None:
     r_bare = bare_loop(real, simulate_task)
     r1 = runner(real, 1)
     r2 = runner(real, 2)
-    lines.append(("real simulation (planar/vertical, 25 m beam)", real.n_tasks, r_bare, r1, r2))
+    lines.append(("real simulation (planar/vertical, 25 m beam)", real.n_tasks, r_bare, r1, r2,
+                  LAST_BUSY[0]))
     # 2. Overhead per task: a task that does nothing.
     empty = study({"function": "vbi_backends.study.tasks:synthetic_task"}, samples=50)
     e_bare = best(lambda: bare_loop(empty, synthetic_task))
@@ -132,10 +141,15 @@ def main() -> None:
             "(`T_2` includes the pool start, pickling, one SQLite commit per task and "
             "the output tables):", "",
             "| study | tasks | bare loop (s) | runner, 1 worker (s) | runner, 2 workers (s) "
-            "| speed-up | efficiency |", "|---|---|---|---|---|---|---|"]
-    for name, n, tb, a, b in lines:
+            "| speed-up | efficiency | worker utilisation |", "|---|---|---|---|---|---|---|---|"]
+    for name, n, tb, a, b, busy in lines:
         text.append(f"| {name} | {n} | {tb:.2f} | {a:.2f} | {b:.2f} | {tb / b:.2f} | "
-                    f"{tb / (2 * b):.0%} |")
+                    f"{tb / (2 * b):.0%} | {busy / (2 * b):.0%} |")
+    text += ["", "Worker utilisation = (sum of the task wall times measured inside the "
+             "workers) / (2 T_2): the fraction of the two workers' time spent in tasks, i.e. "
+             "the efficiency the runner allows; unlike the efficiency it does not drop when "
+             "other jobs compete for the cores (the efficiency needs an otherwise idle "
+             "2-core machine)."]
     text += ["", f"Per-task overhead against a bare loop, with a task that does nothing "
              f"({n_e} tasks, best of 2):", "",
              "| what | per task (ms) |", "|---|---|",
