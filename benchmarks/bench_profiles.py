@@ -75,6 +75,13 @@ def bench_10km(repeat: int = 7) -> dict:
         tb.append(best(bare, 1)[0])
         to.append(best(ours, 1)[0])
     t_bare_nx = best(bare_nx, 3)[0]
+    # worst case for us: dx at the aliasing bound, every bin up to Nyquist is in the band
+    dx_b = 1.0 / (2.0 * psd.n_max)
+    len_b = (nx - 1) * dx_b
+    tw = []
+    for _ in range(repeat):
+        tw.append(best(lambda: rs.profile(psd, len_b, dx_b, seed=1), 1)[0])
+    g_b = fft_grid(psd, len_b, dx_b)
     g = fft_grid(psd, length, dx)
     t_grid = best(lambda: fft_grid(psd, length, dx), repeat)[0]
     xi = spectral_noise(np.random.default_rng(1), g.nf)
@@ -85,6 +92,8 @@ def bench_10km(repeat: int = 7) -> dict:
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return {"nx": nx, "n_fft": g.n_fft, "nf": g.nf, "bare": min(tb), "bare_nx": t_bare_nx,
+            "worst": min(tw), "worst_med": statistics.median(tw), "worst_dx": dx_b,
+            "worst_nf": g_b.nf, "worst_nfft": g_b.n_fft,
             "bare_med": statistics.median(tb), "ours": min(to),
             "ours_med": statistics.median(to), "grid": t_grid,
             "noise": t_noise, "synth": t_synth, "peak_mb": peak / 2**20,
@@ -132,6 +141,14 @@ points plus drawing its random phases (`np.exp(2j*pi*rng.random(n//2+1))`), same
 | numpy bare irfft + phases, n = 10^6 | {a['bare']:.4f} | {a['bare_med']:.4f} |
 | `rs.profile` (fft) | {a['ours']:.4f} | {a['ours_med']:.4f} |
 | **ratio** | **{a['ours'] / a['bare']:.2f}** (target <= 3) | {a['ours_med'] / a['bare_med']:.2f} |
+| `rs.profile`, same nx at dx = 1/(2 n_max) = {a['worst_dx']:.4f} m | {a['worst']:.4f} \
+| {a['worst_med']:.4f} |
+| ratio at the aliasing bound (worst case) | **{a['worst'] / a['bare']:.2f}** \
+| {a['worst_med'] / a['bare_med']:.2f} |
+
+At the aliasing bound every bin up to Nyquist is in the band ({a['worst_nf']:,} bins,
+FFT length {a['worst_nfft']:,}), so the cost is the bare one plus the exact bin
+variances.
 
 (The bare transform of exactly n = nx = 1,000,001 = 101 x 9901 points takes
 {a['bare_nx']:.3f} s: numpy falls back to Bluestein's algorithm for the large prime

@@ -11,7 +11,7 @@ ensemble variance equals ``psd.variance()`` and whose ensemble PSD equals
 ``method="harmonic"``
     A superposition of cosines with random phases whose frequencies are
     jittered uniformly inside log-spaced bins over ``[n_min, n_max]``; not
-    periodic, O(N x M) (a BLAS matrix product).
+    periodic, O(N x M) (numba kernel).
 
 Both use EXACT bin variances: bin ``k`` carries ``psd.variance(lo_k, hi_k)``
 (the integral of ``Gd`` over the bin, closed form for the piecewise power
@@ -362,17 +362,62 @@ def fft_synthesize(grid: FFTGrid, coefficients: np.ndarray) -> np.ndarray:
 # Harmonic superposition
 # ----------------------------------------------------------------------------
 
+def _harmonic_kernel_py(x0: float, dx: float, w: np.ndarray, cr: np.ndarray, ci: np.ndarray,
+                        b: int, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out[i] = sum_k Re(c_k exp(1j w_k (x0 + i dx)))`` for uniform x, blocks of ``b``.
+
+    ``exp(1j w (x_s + j dx)) = exp(1j w x_s) exp(1j w j dx)``: one (cos, sin) per
+    harmonic and block start plus one table ``E[k, j]`` for the offsets inside a
+    block, so the inner loop over ``j`` is a fused multiply-add that vectorises.
+    Plain IEEE arithmetic, one thread: the result is deterministic.
+    """
+    nx = out.size
+    m = w.size
+    er = np.empty((m, b))
+    ei = np.empty((m, b))
+    for k in range(m):
+        for j in range(b):
+            a = w[k] * (j * dx)
+            er[k, j] = np.cos(a)
+            ei[k, j] = np.sin(a)
+    nb = (nx + b - 1) // b
+    for s in range(nb):
+        i0 = s * b
+        jmax = min(b, nx - i0)
+        xs = x0 + i0 * dx
+        for k in range(m):
+            a = w[k] * xs
+            cs = np.cos(a)
+            sn = np.sin(a)
+            pr = cr[k] * cs - ci[k] * sn
+            pim = cr[k] * sn + ci[k] * cs
+            for j in range(jmax):
+                out[i0 + j] += pr * er[k, j] - pim * ei[k, j]
+
+
+_HARMONIC_KERNEL: Any = None
+
+
+def _harmonic_kernel() -> Any:
+    """The numba-compiled :func:`_harmonic_kernel_py` (compiled once, cached on disk)."""
+    global _HARMONIC_KERNEL
+    if _HARMONIC_KERNEL is None:
+        import numba
+
+        _HARMONIC_KERNEL = numba.njit(cache=True, nogil=True)(_harmonic_kernel_py)
+    return _HARMONIC_KERNEL
+
+
 def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarray,
                         chunk: int = 4_000_000) -> np.ndarray:
     """``z(x) = sum_k Re(c_k exp(2j pi f_k x))`` by direct summation.
 
-    For uniformly spaced ``x`` (every generated profile) the sum is evaluated
-    as a complex matrix product: with blocks of ``B ~ sqrt(nx)`` samples,
-    ``exp(2j pi f (x_s + j dx)) = exp(2j pi f x_s) exp(2j pi f j dx)``, so
-    ``z[block s, j] = Re(P @ E)`` with ``P[s, k] = c_k exp(2j pi f_k x_s)``
-    and ``E[k, j] = exp(2j pi f_k j dx)`` (BLAS speed, ``(nx/B + B) m``
-    complex exponentials instead of ``nx m`` cosines; same rounding level).
-    Other ``x`` are summed in chunks of ``cos`` evaluations.
+    For uniformly spaced ``x`` (every generated profile) a numba kernel uses
+    ``exp(2j pi f (x_s + j dx)) = exp(2j pi f x_s) exp(2j pi f j dx)`` over
+    blocks of ``B ~ sqrt(nx)`` samples: ``(nx/B + B) m`` cosines and sines
+    instead of ``nx m``, and a vectorised multiply-add inner loop
+    (deterministic, single thread). Other ``x`` are summed with numpy in
+    chunks of ``cos`` evaluations.
 
     Parameters
     ----------
@@ -383,7 +428,7 @@ def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarr
     coefficients : ndarray of complex, shape (m,)
         Complex amplitudes, m.
     chunk : int
-        Maximum number of complex values held per intermediate array.
+        Non-uniform ``x`` only: maximum number of ``cos`` values held at once.
 
     Returns
     -------
@@ -398,22 +443,11 @@ def harmonic_synthesize(x: np.ndarray, freqs: np.ndarray, coefficients: np.ndarr
     d = np.diff(x)
     dx = float((x[-1] - x[0]) / (nx - 1)) if nx > 1 else 0.0
     if nx > 1 and np.all(np.abs(d - dx) <= 1e-9 * abs(dx)):
-        b = max(1, math.isqrt(nx))
-        nb = -(-nx // b)
-        arg = np.multiply.outer(w, np.arange(b) * dx)  # (m, b)
-        e_re, e_im = np.cos(arg), np.sin(arg)
-        del arg
-        out = np.empty(nb * b)
-        rows = max(1, chunk // w.size)
-        for s in range(0, nb, rows):
-            xs = x[0] + np.arange(s, min(s + rows, nb)) * (b * dx)
-            ph = np.multiply.outer(xs, w)  # (rows, m)
-            cs, sn = np.cos(ph), np.sin(ph)
-            p_re = cs * c.real - sn * c.imag  # c * exp(i w x_s), real and imaginary parts
-            p_im = sn * c.real + cs * c.imag
-            # Re(P @ E) with two real GEMMs (much faster than a complex matmul)
-            out[s * b:(s + p_re.shape[0]) * b] = (p_re @ e_re - p_im @ e_im).ravel()
-        return out[:nx]
+        out = np.zeros(nx)
+        _harmonic_kernel()(float(x[0]), dx, np.ascontiguousarray(w),
+                           np.ascontiguousarray(c.real), np.ascontiguousarray(c.imag),
+                           max(1, math.isqrt(nx)), out)
+        return out
     amp, ph = np.abs(c), np.angle(c)
     out = np.empty(nx)
     rows = max(1, chunk // w.size)

@@ -188,12 +188,12 @@ def test_fft_synthesize_is_the_cosine_sum(rng):
 # Ensemble statistics vs theory
 # ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("method,m,dx", [("fft", 1000, DX), ("harmonic", 200, 0.17)])
+@pytest.mark.parametrize("method,m,dx", [("fft", 1000, DX), ("harmonic", 400, 0.17)])
 @pytest.mark.parametrize("amp", ["deterministic", "rayleigh"])
 def test_ensemble_variance(method, m, dx, amp):
     # its own ensembles: many more realisations than the PSD test, because the
     # variance of a w = 2 road is carried by the longest waves (91 m), so a 409 m
-    # profile holds few independent samples (4 sigma = 3.2 % for fft, 7.2 % harmonic)
+    # profile holds few independent samples (4 sigma = 3.2 % for fft, 5.1 % harmonic)
     z = np.array([profile(PSD_C, LENGTH, dx, seed=5000 + s, method=method, amplitudes=amp).z
                   for s in range(m)])
     v = np.mean(z**2)
