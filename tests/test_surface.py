@@ -262,7 +262,7 @@ def test_isotropy_psd_along_y_equals_along_x(method):
 def test_coherence_between_tracks_matches_bessel_k(method):
     """Empirical coherence Re S12 / sqrt(S11 S22) of lines 1.83 m apart against
     ``2^(1-w/2)/Gamma(w/2) x^(w/2) K_(w/2)(x)``, x = 2 pi n b (w = 2: x K1(x))."""
-    nper, nx, n_real, n_batch = 512, 2048, 48, 8
+    nper, nx, n_real, n_batch = 512, 2048, 96, 12
     y = np.array([-0.5 * B, 0.5 * B])
     z = tracks_ensemble(method, n_real, nx, y, seed0=900)
     f, s11 = welch(z[:, 0], nper)
