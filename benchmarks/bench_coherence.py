@@ -7,9 +7,10 @@
    Target: < 1 s.
 2. ``rs.tracks`` with two isotropic tracks of 1 000 001 points (dx = 0.05 m,
    50 km) against one ``rs.profile`` of the same length. Target: ratio <= 3.
-   Reported both for the first call in the process (which builds the
-   interpolation table of the isotropic coherence, ~1000 J1-route evaluations)
-   and for a repeated call (table cached, the usual Monte-Carlo case).
+   Reported both for the first isotropic call (which builds the interpolation
+   table of the isotropic coherence, ~1300 frequencies on the vectorised J1
+   route; measured after the profiles, so the FFT plans are warm) and for a
+   repeated call (table cached, the usual Monte-Carlo case).
 3. ``IsotropicSpectrum.cell_integral`` on a 284 x 284 grid covering the disc
    ``|k| <= n_max`` (the exact route of the surfaces' FFT cell variances).
 
@@ -62,12 +63,12 @@ def bench_tracks() -> dict:
     length, dx = 50_000.0, 0.05
     from roadsurf.tracks import _iso_table
 
-    _iso_table.cache_clear()
+    prof_best, prof_med = best(lambda: rs.profile(psd, length, dx, seed=1), 5)
+    _iso_table.cache_clear()  # first isotropic call: builds the coherence table
     t0 = time.perf_counter()
     t = rs.tracks(psd, [-0.915, 0.915], length, dx, seed=1)
     first = time.perf_counter() - t0
     nx = t.nx
-    prof_best, prof_med = best(lambda: rs.profile(psd, length, dx, seed=1), 5)
     tr_best, tr_med = best(lambda: rs.tracks(psd, [-0.915, 0.915], length, dx, seed=1), 5)
     ind_best, _ = best(lambda: rs.tracks(psd, [-0.915, 0.915], length, dx,
                                          coherence="independent", seed=1), 5)
