@@ -159,8 +159,8 @@ def build_main(prog: str, commands_package: str,
     callable
         ``main(argv=None)``: parses ``argv`` (default ``sys.argv[1:]``), runs
         the subcommand and returns its exit status. ``ValueError`` and
-        ``OSError`` become one line ``prog: error: <message>`` on stderr and
-        status 2; ``--help``/``--version`` return 0.
+        ``OSError`` (and ``MemoryError``) become one line ``prog: error:
+        <message>`` on stderr and status 2; ``--help``/``--version`` return 0.
     """
 
     def main(argv: Sequence[str] | None = None) -> int:
@@ -179,6 +179,10 @@ def build_main(prog: str, commands_package: str,
                 return 2
             status = run(args)
             return 0 if status is None else int(status)
+        except MemoryError:
+            print(f"{prog}: error: out of memory (try a shorter length or a coarser "
+                  f"spacing)", file=sys.stderr)
+            return 2
         except (ValueError, OSError) as exc:
             msg = " ".join(str(exc).split()) or type(exc).__name__
             if isinstance(exc, OSError) and exc.filename and str(exc.filename) not in msg:

@@ -207,3 +207,36 @@ def test_installed_script_subprocess(tmp_path):
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("roadsurf: error: dx must be")
     assert not (tmp_path / "q.csv").exists()
+
+
+def test_memory_error_is_one_line(cwd, capsys, monkeypatch):
+    import roadsurf.commands.profile as cmd
+
+    def huge(*a, **k):
+        raise MemoryError
+
+    monkeypatch.setattr(cmd, "profile", huge)
+    code, _, err = run(capsys, "profile", "--length", "1e9", "--dx", "0.001")
+    assert code == 2 and err.startswith("roadsurf: error: out of memory") and err.count("\n") == 1
+
+
+def test_plot_functions():
+    from roadsurf.plot import class_boundaries, plot_profile, plot_psd
+
+    b = class_boundaries()
+    np.testing.assert_allclose(b, [8e-6 * 4**k for k in range(9)])
+    # each class value is the geometric mean of its band
+    np.testing.assert_allclose(np.sqrt(b[:-1] * b[1:]), list(rs.ISO_CLASSES.values()))
+    p = rs.profile(rs.ISO8608("E"), 100.0, 0.1, seed=1)
+    n, gd = p.estimate_psd()
+    ax = plot_psd(n, gd, target=p.psd)
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+    assert [t.get_text() for t in ax.texts] == list("ABCDEFGH")
+    assert [ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")] \
+        == ["estimate", "target"]
+    lo, hi = ax.get_xlim()
+    assert lo < p.psd.n_min and hi > p.psd.n_max
+    ax2 = plot_profile(p)
+    line = ax2.get_lines()[0]
+    np.testing.assert_allclose(line.get_ydata(), p.z * 1e3)  # plotted in mm
+    assert "class E" in ax2.get_title()

@@ -175,3 +175,24 @@ def test_atomic_path_checks_folder_first(tmp_path):
         with atomic_paths(tmp_path / "ok.csv", tmp_path / "nope" / "b.png"):
             pass
     assert os.listdir(tmp_path) == []
+
+
+try:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+except ImportError:  # pragma: no cover - hypothesis is a dev extra
+    given = None
+
+if given is not None:
+    @settings(max_examples=40, deadline=None)
+    @given(st.lists(st.floats(allow_nan=False, allow_infinity=False, width=64), min_size=2,
+                    max_size=30),
+           st.floats(min_value=1e-6, max_value=1e3), st.floats(min_value=-1e6, max_value=1e6))
+    def test_csv_round_trip_any_floats(tmp_path_factory, z, dx, x0):
+        # any finite float (subnormals, -0.0, 1e308) survives the CSV text exactly
+        x = x0 + np.arange(len(z)) * dx
+        f = tmp_path_factory.mktemp("h") / "p.csv"
+        io.write_columns(f, {"x_m": x, "z_m": z}, {"note": "h"})
+        c = io.read_columns(f, required=["z_m"])
+        assert np.array_equal(c["z_m"], np.asarray(z)) and np.array_equal(c["x_m"], x)
+        assert np.array_equal(np.signbit(c["z_m"]), np.signbit(z))
