@@ -20,8 +20,9 @@ Two generators
     ``|k| <= n_max``, which is much smaller than the grid's Nyquist square,
     the lateral transform is done as a direct (matrix) DFT evaluated at the
     returned lateral positions only, and the longitudinal one by an inverse
-    real FFT: the padded lateral grid is never formed, so the memory is
-    ``O(ny * n_fft)`` and not ``O(n_fft * ny_pad)``.
+    real FFT (in blocks of rows): the padded lateral grid is never formed, so
+    the memory is about the output ``ny * nx`` plus the ``O(n_max^2 Lx Ly)``
+    cells, not ``O(n_fft * ny_pad)``.
 
     Padding rule. A periodic field has the periodised covariance
     ``sum_m C(r + m L)``; the wrap-around terms distort the correlation
@@ -56,8 +57,8 @@ Two generators
     short waves (little variance, but what excites wheel hop) get many modes
     instead of a handful. Directions are uniform, Latin-hypercube stratified
     against the radial strata. The expected covariance is exactly
-    ``C2(|p - q|)`` and the variance of every realisation (given its modes)
-    is exactly the target.
+    ``C2(|p - q|)``, and the expected variance given the drawn wavenumbers
+    is exactly the target (the stratum weights sum to one).
 
     The modes depend only on ``(psd, seed, n_modes)``, never on the points:
     any split of a long road into chunks along x gives the same values, so
