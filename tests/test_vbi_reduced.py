@@ -295,3 +295,64 @@ def test_hht_alpha_and_penalty_contact_options(beam50):
     soft = vbi.simulate(sc, "planar", contact_stiffness=1e6)
     assert soft.metadata["contact_stiffness"] == 1e6
     assert not np.allclose(soft.contact_force, base.contact_force, rtol=1e-4)
+
+
+def test_half_car_two_wheels_vs_modal_solve_ivp(beam50):
+    """Two contact wheels coupled through the deck (off-diagonal Schur terms): a pitch-
+    plane truck with the half-car matrices written out by hand, 10 beam modes, solve_ivp."""
+    mb, ip, mf, mr = 17000.0, 9e4, 600.0, 1000.0
+    s = 4.27
+    a = 3.4863294117647055
+    b = s - a
+    ksf, ksr, csf, csr, ktf, ktr = 2.32e5, 7.46e5, 5e4, 7e4, 1.57e6, 3.14e6
+    g, v = 9.81, 20.0
+
+    def sym(kf, kr):
+        return np.array([[kf + kr, kf * a - kr * b, -kf, -kr],
+                         [kf * a - kr * b, kf * a * a + kr * b * b, -kf * a, kr * b],
+                         [-kf, -kf * a, kf, 0], [-kr, kr * b, 0, kr]])
+
+    mv, kv, cv = np.diag([mb, ip, mf, mr]), sym(ksf, ksr), sym(csf, csr)
+    p0 = np.array([(mf + mb * b / s) * g, (mr + mb * a / s) * g])
+    kt = np.array([ktf, ktr])
+    nm = 10
+    j = np.arange(1, nm + 1)
+    wj = (j * math.pi / L) ** 2 * math.sqrt(EI / MU)
+
+    def phis(t):
+        x = np.array([v * t, v * t - s])  # front, rear (bridge coordinates)
+        on = (x >= 0) & (x <= L)
+        return np.where(on[:, None], np.sin(np.outer(x, j) * math.pi / L), 0.0)
+
+    def rhs(t, y):
+        q, qd, z, zd = y[:nm], y[nm:2 * nm], y[2 * nm:2 * nm + 4], y[2 * nm + 4:]
+        phi = phis(t)
+        p = p0 + kt * (phi @ q - z[2:])
+        f = np.array([0.0, 0.0, p[0] - p0[0], p[1] - p0[1]])
+        return np.concatenate([qd, -wj**2 * q - (2 / (MU * L)) * (phi.T @ p), zd,
+                               np.linalg.solve(mv, f - cv @ zd - kv @ z)])
+
+    t_end = (s + L) / v
+    sol = solve_ivp(rhs, (0, t_end), np.zeros(2 * nm + 8), method="DOP853", rtol=1e-8,
+                    atol=1e-12, dense_output=True)
+    veh = vbi.vehicles.half_car(ct_front=0.0, ct_rear=0.0)  # the reference has no ct
+    res = vbi.simulate(vbi.Scenario(bridge=beam50, vehicle=veh, speed=v, gravity=g),
+                       "planar")
+    np.testing.assert_allclose(res.static_wheel_load, p0, rtol=1e-12)
+    on = res.t <= t_end
+    y = sol.sol(res.t[on])
+    w_ref = np.sin(j * math.pi / 2) @ y[:nm]
+    # 10-mode truncation (~1e-4 of the static part) + Newmark phase error: measured
+    # <= 2.2e-4 of each peak; 1e-3 leaves margin
+    w = res.bridge_displacement(L / 2)[on]
+    assert np.max(np.abs(w - w_ref)) < 1e-3 * np.max(np.abs(w_ref))
+    for k in range(4):
+        zk = res.vehicle_displacement[on, k]
+        assert np.max(np.abs(zk - y[2 * nm + k])) < 1e-3 * np.max(np.abs(y[2 * nm + k])), k
+    p_ref = np.array([p0 + kt * (phis(t) @ yy[:nm] - yy[2 * nm + 2:2 * nm + 4])
+                      for t, yy in zip(res.t[on], y.T)])
+    dp = np.max(np.abs(p_ref - p0), axis=0)
+    err = np.max(np.abs(res.contact_force[on] - p_ref), axis=0)
+    # the force increment is a small difference (DLC ~0.3 %) of the deck and axle
+    # displacements, so its relative error is larger: measured 1.6e-3 and 2.0e-3
+    assert np.all(err < 1e-2 * dp), (err, dp)
