@@ -54,15 +54,16 @@ def expected_welch(gamma_bins_fn, f: np.ndarray, length: float) -> tuple[np.ndar
     return k @ g.bin_variance[sel], k @ (g.bin_variance[sel] * gam)
 
 
-def ensemble(gen, seeds):
+def ensemble(gen, seeds, pair=(0, 1)):
     """Welch spectra of each realisation: n, S11, S22, Re S12 (M, nf) and the averages."""
     rows = []
     for s in seeds:
         t = gen(s)
         kw = dict(fs=1 / DX, window="hann", nperseg=NPERSEG, detrend=False)
-        n, a = signal.welch(t.z[0], **kw)
-        _, b = signal.welch(t.z[1], **kw)
-        _, c = signal.csd(t.z[0], t.z[1], **kw)
+        i, j = pair
+        n, a = signal.welch(t.z[i], **kw)
+        _, b = signal.welch(t.z[j], **kw)
+        _, c = signal.csd(t.z[i], t.z[j], **kw)
         rows.append((a, b, c.real))
     s11, s22, s12 = (np.array(v) for v in zip(*rows))
     n_seg = 1 + (t.nx - NPERSEG) // (NPERSEG // 2)
@@ -78,8 +79,8 @@ def _jackknife_se(fn, *arrays):
     return np.sqrt((m - 1) / m * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
 
 
-def check_against_target(gen, gamma_fn, seeds, length=LENGTH, jackknife=False):
-    n, s11, s22, s12, k_tot = ensemble(gen, seeds)
+def check_against_target(gen, gamma_fn, seeds, length=LENGTH, jackknife=False, pair=(0, 1)):
+    n, s11, s22, s12, k_tot = ensemble(gen, seeds, pair)
     m = len(seeds)
     if jackknife:
         # a randomization surface has few modes per Welch bin: per-bin estimates are
@@ -172,6 +173,23 @@ def test_ensemble_fit_and_callable():
     check_against_target(_gen(fit), lambda n: fit(n, B), range(32))
     check_against_target(_gen(lambda n, b: -0.5 * np.exp(-n * b)),
                          lambda n: -0.5 * np.exp(-n * B), range(32))
+
+
+def test_ensemble_three_tracks_every_pair():
+    """N = 3 (Schur-complement factorisation): every pair has its own target coherence."""
+    y = [-0.915, 0.0, 1.5]
+
+    cache: dict[int, Tracks] = {}
+
+    def gen(s):  # each realisation generated once, reused for the three pairs
+        if s not in cache:
+            cache[s] = tracks(PSD, y, LENGTH, DX, seed=s, amplitudes="rayleigh")
+        return cache[s]
+
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        b = abs(y[i] - y[j])
+        check_against_target(gen, lambda n, b=b: _iso_on_bins(PSD, n, b), range(24),
+                             pair=(i, j))
 
 
 def test_ensemble_surface():
