@@ -250,3 +250,14 @@ def test_tyre_envelopment_moving_average():
     bump = vbi.Bump(x=5.0, height=0.02, length=0.1, shape="rectangular")
     zb, _ = road_elevation(None, [bump], np.array([5.0]), np.zeros(1), envelopment=0.4)
     assert zb[0] == pytest.approx(0.02 * 0.1 / 0.4, rel=0.07)  # 16-point midpoint rule
+
+
+def test_scenario_replace_does_not_share_cache(beam):
+    import dataclasses
+
+    sc = vbi.Scenario(bridge=beam, vehicle=vbi.vehicles.sprung_mass(), speed=20.0)
+    f1 = sc.bridge_frequencies()
+    stiffer = vbi.bridges.beam(spans=[20.0], EI=8e10, mass_per_length=1e4, n_elements=20)
+    sc2 = dataclasses.replace(sc, bridge=stiffer, vehicle=None, speed=None)
+    # EI x 4 -> frequencies x 2 (exact scaling of the same mesh)
+    np.testing.assert_allclose(sc2.bridge_frequencies(), 2 * f1, rtol=1e-10)

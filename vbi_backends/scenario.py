@@ -295,7 +295,7 @@ class Scenario:
     extra_time: float = 0.0
     retained_modes: int = 5
     name: str = ""
-    _cache: dict = field(default_factory=dict, repr=False)
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.bridge, Bridge):

@@ -92,7 +92,7 @@ class Backend(abc.ABC):
                 import dataclasses
 
                 sc = dataclasses.replace(scenario, bridge=eq(), vehicle=None, speed=None,
-                                         passes=scenario.passes, _cache={})
+                                         passes=scenario.passes)
                 return sc
             raise ValueError(f"backend {self.name!r} accepts bridges of dimension "
                              f"{self.bridge_dimensions}; {scenario.bridge.name!r} has "
