@@ -265,3 +265,16 @@ def test_published_table_matches_a_fresh_fit():
         # the table prints 5 decimals
         np.testing.assert_allclose(got, vals, rtol=0, atol=6e-6)
         assert f.max_error == pytest.approx(float(cells[4]), abs=6e-5)
+
+
+def test_docs_quick_tour_runs():
+    """The first Python block of docs/coherence.md is executed as written."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "coherence.md").read_text()
+    code = re.search(r"```python\n(.*?)```", doc, flags=re.S).group(1)
+    ns: dict = {}
+    exec(compile(code, "docs/coherence.md", "exec"), ns)
+    assert ns["fit"].max_error <= 0.01 and ns["same"].values == ns["fit"].values
+    assert ns["cells"].sum() == pytest.approx(ns["s2"].variance, rel=1e-5)
