@@ -119,7 +119,8 @@ def plot_class_bands(ax: Axes, n_range: tuple[float, float] = ISO_BAND, w: float
 
 
 def plot_psd(n: Any, gd: Any, target: RoadPSD | None = None, ax: Axes | None = None,
-             bands: bool = True, label: str = "estimate", **line_kw: Any) -> Axes:
+             bands: bool = True, label: str = "estimate", frame: bool = True,
+             **line_kw: Any) -> Axes:
     """Plot a one-sided PSD estimate on log-log axes over the ISO 8608 class bands.
 
     Parameters
@@ -136,6 +137,10 @@ def plot_psd(n: Any, gd: Any, target: RoadPSD | None = None, ax: Axes | None = N
         Shade and label the class bands A–H.
     label : str
         Legend label of the estimate.
+    frame : bool
+        Set the axis limits: x over the target band (or the data), y around
+        every labelled line already on the axes inside that band. Pass False
+        when adding more lines before a final framed call.
 
     Returns
     -------
@@ -157,19 +162,26 @@ def plot_psd(n: Any, gd: Any, target: RoadPSD | None = None, ax: Axes | None = N
     line_kw.setdefault("lw", 0.8)
     if keep.any():
         ax.loglog(n[keep], gd[keep], label=label, **line_kw)
-    b_lo, b_hi = (lo, hi) if target is None else target.band
-    values = [gd[keep & (n >= b_lo) & (n <= b_hi)]]
     if target is not None:
         nt = np.geomspace(target.n_min, target.n_max, 200)
         ax.loglog(nt, target(nt), "k--", lw=1.2, label="target")
-        values.append(target(nt))
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlim(lo, hi)
-    v = np.concatenate(values)
-    v = v[v > 0]
-    if v.size:  # frame the data (out-of-band leakage of the estimate is not of interest)
-        ax.set_ylim(v.min() / 10.0, v.max() * 10.0)
+    if frame:
+        # frame every line on the axes inside the band (out-of-band leakage of an
+        # estimate is not of interest)
+        b_lo, b_hi = (lo, hi) if target is None else target.band
+        vals = []
+        for ln in ax.get_lines():
+            xd = np.asarray(ln.get_xdata(), dtype=float)
+            yd = np.asarray(ln.get_ydata(), dtype=float)
+            if xd.shape != yd.shape or ln.get_label().startswith("_"):
+                continue
+            vals.append(yd[(xd >= b_lo) & (xd <= b_hi) & (yd > 0)])
+        v = np.concatenate(vals) if vals else np.empty(0)
+        ax.set_xlim(lo, hi)
+        if v.size:
+            ax.set_ylim(v.min() / 10.0, v.max() * 10.0)
     ax.set_xlabel("spatial frequency n (cycles/m)")
     ax.set_ylabel("Gd(n) (m$^3$)")
     ax.grid(True, which="major", lw=0.3, alpha=0.6)

@@ -240,3 +240,16 @@ def test_plot_functions():
     line = ax2.get_lines()[0]
     np.testing.assert_allclose(line.get_ydata(), p.z * 1e3)  # plotted in mm
     assert "class E" in ax2.get_title()
+
+
+def test_plot_tracks_file(cwd, capsys):
+    p = rs.profile(rs.ISO8608("C"), 60.0, 0.1, seed=1)
+    rs.io.write_columns(cwd / "t.csv", {"x_m": p.x, "z0_m": p.z, "z1_m": -p.z},
+                        {"offsets_m": [-0.9, 0.9], "psd": p.psd.to_dict()})
+    code, _, err = run(capsys, "plot", "t.csv", "-o", "t.svg")
+    assert code == 0, err
+    svg = (cwd / "t.svg").read_text()
+    assert "2 tracks, ISO 8608 class C" in svg and "y = +0.9 m" in svg
+    rs.io.write_columns(cwd / "h.csv", {"x_m": p.x, "h_m": p.z})
+    code, _, err = run(capsys, "plot", "h.csv", "-o", "h.png")
+    assert code == 2 and "no height column" in err and not (cwd / "h.png").exists()
