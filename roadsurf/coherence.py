@@ -383,7 +383,7 @@ def _f_edge_matern(x: np.ndarray, r: np.ndarray, w: float = 2.0, c0: float = 1.0
         y = xo * q / ro              # 2 pi b sqrt(n_max^2 - n^2)
         out = np.array(out, dtype=float)
         j0 = special.j0(y)
-        t = ro * q / xo              # = 1 / (2 pi b n_max), the expansion parameter
+        t = ro * q / xo              # = sqrt(1 - r^2) / (2 pi b n_max): expansion parameter
         out[on] += ro**w * (c0 * j0 + c1 * w * t * special.j1(y)
                             - c2 * w * (w + 2.0) * t * t * j0)
     return out
@@ -458,7 +458,7 @@ _MODELS: dict[str, _ModelSpec] = {
     "edge-matern": _ModelSpec(
         "edge-matern", _f_edge_matern,
         "gamma = M_w(x) + r**w * (c0 J0(y) + c1 w t J1(y) - c2 w (w+2) t**2 J0(y)), "
-        "M_w = bessel model, r = n/n_max, t = r sqrt(1-r^2)/x = 1/(2 pi b n_max), "
+        "M_w = bessel model, r = n/n_max, t = r sqrt(1-r^2)/x = sqrt(1-r^2)/(2 pi b n_max), "
         "y = x sqrt(1-r^2)/r = 2 pi b sqrt(n_max^2 - n^2)",
         "this project (docs/coherence.md): three-term asymptotic expansion, in "
         "1/(2 pi b n_max), of the exact correction of a band-limited power law to the "
