@@ -122,7 +122,7 @@ def test_sigkill_then_resume_loses_nothing_and_reruns_nothing(tmp_path):
 
 
 def test_unreachable_scheduler_is_a_clear_error_and_writes_nothing(tmp_path, capsys):
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401 (the dask extra is installed in CI: no skip)
     with socket.socket() as s:                 # a free loopback port nobody listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -187,7 +187,7 @@ def test_demo_dry_run(capsys):
 @pytest.mark.slow
 def test_demo_study_runs_and_matches_on_dask(tmp_path):
     """The built-in demo (the README's main job), locally and on a LocalCluster: same table."""
-    distributed = pytest.importorskip("distributed")
+    import distributed  # the dask extra is installed in CI: no skip
     assert MAIN(["study", "-o", str(tmp_path / "local"), "--workers", "2"]) == 0
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:

@@ -48,7 +48,7 @@ def read_bytes(folder, name="metrics.csv") -> bytes:
 
 
 def test_tables_identical_for_1_and_2_workers_and_dask(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # the dask extra is installed in CI: no skip
     st = synthetic(samples=4)
     r1 = run_study(st, tmp_path / "w1", workers=1, progress=False, figures=False)
     r2 = run_study(st, tmp_path / "w2", workers=2, max_in_flight=3, progress=False, figures=False)
@@ -219,7 +219,7 @@ def test_summary_and_figures_of_a_complete_study(tmp_path):
 def test_dask_killed_worker_is_recorded_and_the_study_completes(tmp_path):
     """A task that kills its Dask worker: Dask retries it on other workers, then raises
     KilledWorker, which is recorded as the task's failure (about a minute: restarts)."""
-    distributed = pytest.importorskip("distributed")
+    import distributed  # the dask extra is installed in CI: no skip
     bad = "0|22.5|isotropic|planar"
     st = synthetic(samples=1, crash=[bad])
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
