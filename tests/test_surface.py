@@ -107,8 +107,11 @@ def log_bins(f, lo, hi, nbins):
     return [np.flatnonzero(idx == i) for i in range(nbins) if np.any(idx == i)]
 
 
-def tracks_ensemble(method, n_real, nx, y, seed0):
-    """``n_real`` realisations of the lines at lateral positions ``y`` (n_real, ny, nx)."""
+@functools.lru_cache(maxsize=2)
+def tracks_ensemble(method, n_real=96, nx=2048, b=B, seed0=100):
+    """``n_real`` realisations of the two lines ``b`` apart, shape (n_real, 2, nx)
+    (cached: the variance / PSD and the coherence checks share the ensemble)."""
+    y = np.array([-0.5 * b, 0.5 * b])
     out = np.empty((n_real, len(y), nx))
     if method == "fft":
         plan = fft_plan(WIDE, nx, DX, float(y[-1] - y[0]))
@@ -118,6 +121,7 @@ def tracks_ensemble(method, n_real, nx, y, seed0):
         x = np.arange(nx) * DX
         for r in range(n_real):
             out[r] = surface_at(WIDE, x, y, seed=seed0 + r)
+    out.setflags(write=False)
     return out
 
 
@@ -208,9 +212,9 @@ def test_fft_padding_rule_bounds_the_covariance_error(pad):
 @pytest.mark.parametrize("method", METHODS)
 def test_variance_and_line_psd_along_x(method):
     iso = isotropic_spectrum(WIDE)
-    nper, nx, n_real = 512, 2048, 48
-    y = np.array([-0.5 * B, 0.5 * B])
-    z = tracks_ensemble(method, n_real, nx, y, seed0=100)
+    nper = 512
+    z = tracks_ensemble(method)
+    n_real = z.shape[0]
     # variance: per-realisation spatial mean of z^2, mean over realisations
     v_r = np.mean(z**2, axis=(1, 2))
     se = v_r.std(ddof=1) / math.sqrt(n_real)
@@ -240,7 +244,8 @@ def test_isotropy_psd_along_y_equals_along_x(method):
     side, nper, n_real = 25.6, 128, 12
     pv = []
     for r in range(n_real):
-        s = surface(WIDE, side, side, DX, seed=500 + r, method=method)
+        kw = {"n_modes": 1000} if method == "randomization" else {}
+        s = surface(WIDE, side, side, DX, seed=500 + r, method=method, **kw)
         f, gx = welch(s.z, nper, axis=1)
         _, gy = welch(s.z.T, nper, axis=1)         # columns: lines along y
         pv.append((gx.mean(axis=0)[1:], gy.mean(axis=0)[1:]))
@@ -262,9 +267,8 @@ def test_isotropy_psd_along_y_equals_along_x(method):
 def test_coherence_between_tracks_matches_bessel_k(method):
     """Empirical coherence Re S12 / sqrt(S11 S22) of lines 1.83 m apart against
     ``2^(1-w/2)/Gamma(w/2) x^(w/2) K_(w/2)(x)``, x = 2 pi n b (w = 2: x K1(x))."""
-    nper, nx, n_real, n_batch = 512, 2048, 96, 12
-    y = np.array([-0.5 * B, 0.5 * B])
-    z = tracks_ensemble(method, n_real, nx, y, seed0=900)
+    nper, n_batch = 512, 12
+    z = tracks_ensemble(method)                  # 96 realisations of 205 m
     f, s11 = welch(z[:, 0], nper)
     _, s22 = welch(z[:, 1], nper)
     _, s12 = signal.csd(z[:, 0], z[:, 1], fs=1.0 / DX, window="hann", nperseg=nper,
