@@ -284,10 +284,10 @@ class Study:
             raise StudyError("bumps must be an array of tables ([[bumps]]); "
                              f"got {bumps_raw!r}")
         bumps = tuple(dict(b) for b in bumps_raw)
-        scenario = dict(_table(data, "scenario", required=False))
+        scenario = dict(_table(data, "scenario"))
         _check_keys("[scenario]", scenario, _SCENARIO_KEYS)
 
-        out = _table(data, "outputs", required=False)
+        out = _table(data, "outputs")
         _check_keys("[outputs]", out, _OUTPUT_KEYS)
         quantities = tuple(str(q) for q in _nonempty_list(
             "[outputs] quantities", out.get("quantities", list(DEFAULT_QUANTITIES))))
@@ -312,7 +312,7 @@ class Study:
             raise StudyError(f"[outputs] time_histories must be true or false; "
                              f"got {time_histories!r}")
 
-        summ = _table(data, "summary", required=False)
+        summ = _table(data, "summary")
         _check_keys("[summary]", summ, _SUMMARY_KEYS)
         default_ref = "isotropic" if "isotropic" in descriptions else descriptions[0]
         reference = str(summ.get("reference", default_ref))
@@ -333,7 +333,7 @@ class Study:
             if not 0 <= p <= 100:
                 raise StudyError(f"[summary] percentiles must be in [0, 100]; got {p!r}")
 
-        bopts = _table(data, "backend_options", required=False)
+        bopts = _table(data, "backend_options")
         backend_options: dict[str, dict[str, Any]] = {}
         for b, opts in bopts.items():
             if b not in backends:
@@ -343,7 +343,7 @@ class Study:
                 raise StudyError(f"[backend_options.{b}] must be a table; got {opts!r}")
             backend_options[b] = dict(opts)
 
-        task = dict(_table(data, "task", required=False))
+        task = dict(_table(data, "task"))
         task.setdefault("function", DEFAULT_TASK)
         if not isinstance(task["function"], str) or ":" not in task["function"]:
             raise StudyError(f"[task] function must be 'module:callable'; "
@@ -530,7 +530,7 @@ def _check_keys(label: str, table: Mapping[str, Any], allowed: tuple[str, ...]) 
                              + ", ".join(repr(a) for a in allowed))
 
 
-def _table(data: Mapping[str, Any], key: str, *, required: bool = True) -> Mapping[str, Any]:
+def _table(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
     v = data.get(key, {})
     if not isinstance(v, Mapping):
         raise StudyError(f"[{key}] must be a table; got {v!r}")
