@@ -31,12 +31,14 @@ The bridge effective matrix ``Kb* = Mb/(beta dt^2) + (1+alpha) gamma/(beta dt) C
 + (1+alpha) Kb`` is constant: it is factorised ONCE (banded Cholesky,
 :func:`scipy.linalg.cholesky_banded`, after a reverse Cuthill-McKee
 renumbering when that narrows the band). The wheels couple through a low-rank
-Schur complement: per step, one back-substitution for the load vector and one
-per wheel on the deck (``Kb*^-1 N_w^T``); the contact forces then solve a small
-``n_contact x n_contact`` system. Unilateral contact by an active set iterated
-to consistency within the step (a wheel whose force would be tensile lifts
-off; a lifted wheel whose tyre would push lands). The time loop is compiled
-with numba.
+Schur complement: per step, one back-substitution for the load vector and,
+per wheel on the deck, ``Kb*^-1 N_w^T``: a combination of the precomputed
+influence columns ``Kb*^-1 e_k`` of the few DOFs the wheel rows touch (option
+``influence_cache``; otherwise one back-substitution per wheel); the contact
+forces then solve a small ``n_contact x n_contact`` system. Unilateral
+contact by an active set iterated to consistency within the step (a wheel
+whose force would be tensile lifts off; a lifted wheel whose tyre would push
+lands). The time loop is compiled with numba.
 
 Optional ``contact_stiffness`` ``kc`` (N/m): a penalty contact spring in series
 with each tyre (the seed's penalty contact); the series spring is
@@ -66,6 +68,7 @@ from .base import SimulationOutput
 __all__ = ["default_output_points", "solve_coupled"]
 
 _STORE_LIMIT = 2_000_000  # bridge DOF history kept when nt * n_dof is below this
+_CACHE_LIMIT = 25_000_000  # influence columns cached when n_touched * n_dof is below this
 
 
 def default_output_points(bridge: Any) -> list[tuple[float, float]]:
@@ -118,7 +121,8 @@ def _block_diag(mats: Sequence[np.ndarray], n: int) -> np.ndarray:
 
 def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: float = 0.0,
                   contact_stiffness: float | None = None, store_dofs: bool | str = "auto",
-                  max_iter: int = 50) -> SimulationOutput:
+                  max_iter: int = 50, influence_cache: bool | str = "auto"
+                  ) -> SimulationOutput:
     """Integrate the coupled system of ``scenario`` with the given (reduced) vehicles.
 
     Parameters
@@ -135,6 +139,11 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
         Keep every bridge DOF at every step ("auto": when ``nt * n_dof <= 2e6``).
     max_iter : int
         Maximum active-set iterations per step.
+    influence_cache : bool or "auto"
+        Precompute ``Khat^-1 e_k`` for every bridge DOF that a wheel row touches
+        (n_touched x n_dof doubles; "auto": when that is <= 2.5e7), so a step
+        costs ONE back-substitution plus a few vector combinations instead of
+        ``1 + n_wheels`` back-substitutions.
 
     Returns
     -------
@@ -150,6 +159,9 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
     if contact_stiffness is not None and not (contact_stiffness > 0):
         raise ValueError(f"contact_stiffness must be > 0 (N/m) or None; got "
                          f"{contact_stiffness!r}")
+    if influence_cache not in (True, False, "auto"):
+        raise ValueError(f"influence_cache must be True, False or 'auto'; got "
+                         f"{influence_cache!r}")
     if store_dofs not in (True, False, "auto"):
         raise ValueError(f"store_dofs must be True, False or 'auto'; got {store_dofs!r}")
     passes = scenario.passes
@@ -275,12 +287,34 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
     ab = np.zeros((bw + 1, nb))
     ab[kp.row[low] - kp.col[low], kp.col[low]] = kp.data[low]
     try:
-        # C order: one kernel signature (LAPACK may return Fortran order)
-        L = np.ascontiguousarray(sla.cholesky_banded(ab, lower=True))
+        Lb = sla.cholesky_banded(ab, lower=True)
     except np.linalg.LinAlgError:
         raise ValueError("the bridge effective matrix is not positive definite: check that "
                          "M is positive definite and K, C are positive semi-definite") from None
+    # the kernel takes the band factor transposed, C order (contiguous substitutions)
+    L = np.ascontiguousarray(Lb.T)
     timings["factorise"] = time.perf_counter() - t1
+
+    # ---- influence columns Khat^-1 e_k of every DOF a wheel row touches --------------
+    # (then a wheel's Khat^-1 N_w^T per step is a combination of a few cached columns
+    # instead of a back-substitution; LAPACK multi-RHS solve, in chunks)
+    Npc = pc(N)
+    touched = np.unique(Npc.indices) if Npc.nnz else np.zeros(0, dtype=int)
+    use_cache = (influence_cache is True) or (
+        influence_cache == "auto" and touched.size * nb <= _CACHE_LIMIT and touched.size > 0)
+    Zmap = np.full(nb, -1, dtype=np.int64)
+    if use_cache:
+        t4 = time.perf_counter()
+        Z = np.empty((touched.size, nb))
+        for c0 in range(0, touched.size, 256):
+            cols = touched[c0:c0 + 256]
+            e = np.zeros((nb, cols.size))
+            e[cols, np.arange(cols.size)] = 1.0
+            Z[c0:c0 + cols.size] = sla.cho_solve_banded((Lb, True), e).T
+        Zmap[touched] = np.arange(touched.size)
+        timings["influence_columns"] = time.perf_counter() - t4
+    else:
+        Z = np.zeros((1, nb))
 
     # ---- vehicle effective matrices --------------------------------------------------
     if nv:
@@ -318,7 +352,7 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
     hist = np.zeros((nt if store else 1, nb))
     n_iter = np.zeros(max(nsteps, 1), dtype=np.int64)
     run = _kernel()
-    Np_, Ni_, Nv_ = _csr(pc(N))
+    Np_, Ni_, Nv_ = _csr(Npc)
     t2 = time.perf_counter()
     run(L, *_csr(pm(Mb)), *_csr(pm(Cb)), *_csr(pm(Kb)), Np_, Ni_, Nv_,
         *_csr(pc(Nout)), *_csr(pc(Nmom)),
@@ -326,7 +360,8 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
         kt, ct, P0, isf, road, road_rate,
         beta, gamma, float(alpha), float(dt), int(max_iter),
         u[perm].copy(), v[perm].copy(), a[perm].copy(), q, qd, qdd, P.copy(), contact.copy(),
-        out_disp, out_mom, out_P, out_c, out_q, out_qdd, hist, store, n_iter)
+        out_disp, out_mom, out_P, out_c, out_q, out_qdd, hist, store, n_iter,
+        Z, Zmap, bool(use_cache))
     timings["time_loop"] = time.perf_counter() - t2
     if int(n_iter.max(initial=0)) >= max_iter:
         raise RuntimeError(f"the contact active set did not converge in {max_iter} "
@@ -360,5 +395,6 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
                   "n_bridge_dofs": nb, "alpha": alpha,
                   "contact_stiffness": contact_stiffness,
                   "active_set_iterations_max": int(n_iter.max(initial=0)),
+                  "influence_cache": bool(use_cache),
                   "timings": timings},
     )

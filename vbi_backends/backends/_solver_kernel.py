@@ -16,21 +16,27 @@ __all__ = ["run"]
 
 
 @nb.njit(cache=True)
-def band_solve(L, b, out):
+def band_solve(LT, b, out):
+    """Solve ``L L^T out = b`` with the lower band factor stored TRANSPOSED,
+    ``LT[k, d] = L[k + d, k]`` (shape (n, p + 1), C order), so that both
+    substitutions run over contiguous memory."""
     n = b.shape[0]
-    p = L.shape[0] - 1
+    p = LT.shape[1] - 1
     for i in range(n):
-        s = b[i]
-        k0 = i - p if i - p > 0 else 0
-        for k in range(k0, i):
-            s -= L[i - k, k] * out[k]
-        out[i] = s / L[0, i]
+        out[i] = b[i]
+    for k in range(n):
+        xk = out[k] / LT[k, 0]
+        out[k] = xk
+        dmax = p if k + p < n else n - 1 - k
+        for d in range(1, dmax + 1):
+            out[k + d] -= LT[k, d] * xk
     for i in range(n - 1, -1, -1):
         s = out[i]
-        k1 = i + p if i + p < n - 1 else n - 1
-        for k in range(i + 1, k1 + 1):
-            s -= L[k - i, i] * out[k]
-        out[i] = s / L[0, i]
+        dmax = p if i + p < n else n - 1 - i
+        for d in range(1, dmax + 1):
+            s -= LT[i, d] * out[i + d]
+        out[i] = s / LT[i, 0]
+
 
 @nb.njit(cache=True)
 def csr_mv(ptr, idx, val, x, out, scale, accumulate):
@@ -58,7 +64,8 @@ def run(L, Mp, Mi, Mv, Cp, Ci, Cv, Kp, Ki, Kv,
         kt, ct, P0, is_force, road, road_rate,
         beta, gamma, alpha, dt, max_iter,
         u, v, a, q, qd, qdd, P, contact,
-        out_disp, out_mom, out_P, out_c, out_q, out_qdd, hist, store_hist, n_iter):
+        out_disp, out_mom, out_P, out_c, out_q, out_qdd, hist, store_hist, n_iter,
+        Z, Zmap, use_cache):
     nsteps = road.shape[0] - 1
     nb_ = u.shape[0]
     nw = P.shape[0]
@@ -119,10 +126,20 @@ def run(L, Mp, Mi, Mv, Cp, Ci, Cv, Kp, Ki, Kv,
         band_solve(L, rhs, uh)
         for w in range(nw):
             if ondeck[w] and not is_force[w]:
-                tmp[:] = 0.0
-                for k in range(Np[r1 + w], Np[r1 + w + 1]):
-                    tmp[Ni[k]] = Nv[k]
-                band_solve(L, tmp, G[w])
+                if use_cache:
+                    # G_w = Khat^-1 N_w^T from the precomputed influence columns
+                    for i in range(nb_):
+                        G[w, i] = 0.0
+                    for k in range(Np[r1 + w], Np[r1 + w + 1]):
+                        zr = Zmap[Ni[k]]
+                        cf = Nv[k]
+                        for i in range(nb_):
+                            G[w, i] += cf * Z[zr, i]
+                else:
+                    tmp[:] = 0.0
+                    for k in range(Np[r1 + w], Np[r1 + w + 1]):
+                        tmp[Ni[k]] = Nv[k]
+                    band_solve(L, tmp, G[w])
         # vehicles
         for i in range(nv):
             tmv[i] = c0 * q[i] + qd[i] / (beta * dt) + (0.5 / beta - 1.0) * qdd[i]
