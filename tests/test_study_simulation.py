@@ -122,3 +122,15 @@ def test_models_are_checked_before_anything_runs(tmp_path, changes, match):
     with pytest.raises(StudyError, match=match):
         run_study(st, tmp_path / "out", workers=1)
     assert not (tmp_path / "out").exists()
+
+
+def test_real_study_table_is_identical_for_1_and_2_workers(tmp_path):
+    d = copy.deepcopy(REAL)
+    d["study"]["samples"] = 1
+    d["grid"]["descriptions"] = ["identical", "surface"]
+    st = Study.from_dict(d)
+    r1 = run_study(st, tmp_path / "w1", workers=1, progress=False, figures=False)
+    r2 = run_study(st, tmp_path / "w2", workers=2, progress=False, figures=False)
+    assert r1.n_ok == r2.n_ok == st.n_tasks == 8
+    for name in ("metrics.csv", "summary.csv"):
+        assert (tmp_path / "w1" / name).read_bytes() == (tmp_path / "w2" / name).read_bytes()
