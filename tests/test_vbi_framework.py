@@ -258,6 +258,20 @@ def test_scenario_replace_does_not_share_cache(beam):
     sc = vbi.Scenario(bridge=beam, vehicle=vbi.vehicles.sprung_mass(), speed=20.0)
     f1 = sc.bridge_frequencies()
     stiffer = vbi.bridges.beam(spans=[20.0], EI=8e10, mass_per_length=1e4, n_elements=20)
-    sc2 = dataclasses.replace(sc, bridge=stiffer, vehicle=None, speed=None)
+    sc2 = dataclasses.replace(sc, bridge=stiffer)
     # EI x 4 -> frequencies x 2 (exact scaling of the same mesh)
     np.testing.assert_allclose(sc2.bridge_frequencies(), 2 * f1, rtol=1e-10)
+
+
+def test_scenario_replace_shorthand(beam):
+    import dataclasses
+
+    sc = vbi.Scenario(bridge=beam, vehicle=vbi.vehicles.sprung_mass(), speed=20.0)
+    fast = dataclasses.replace(sc, speed=30.0)
+    assert fast.passes[0].speed == 30.0 and len(fast.passes) == 1
+    other = dataclasses.replace(sc, vehicle=vbi.vehicles.quarter_car())
+    assert other.passes[0].vehicle.name == "quarter car"
+    with pytest.raises(ValueError, match="not both"):
+        dataclasses.replace(sc, passes=[vbi.VehiclePass(vbi.vehicles.sprung_mass(), 10.0)])
+    multi = vbi.Scenario(bridge=beam, passes=[vbi.VehiclePass(vbi.vehicles.sprung_mass(), 10.0)])
+    assert dataclasses.replace(multi, gravity=9.8).passes == multi.passes

@@ -145,6 +145,11 @@ class VehiclePass:
         return self.start + self.vehicle.length + self.speed * np.asarray(t, dtype=float)
 
 
+class _ShorthandPass(VehiclePass):
+    """The pass made from ``Scenario(vehicle=, speed=, lane_offset=)`` (rebuilt when the
+    scenario is copied with :func:`dataclasses.replace`)."""
+
+
 def _road_kind(road: Any) -> str:
     if road is None:
         return "none"
@@ -302,12 +307,15 @@ class Scenario:
             raise ValueError(f"bridge must be a vbi_backends.bridges.Bridge; got "
                              f"{type(self.bridge).__name__}")
         passes = list(self.passes)
+        if len(passes) == 1 and type(passes[0]) is _ShorthandPass:
+            # built from the shorthand (e.g. dataclasses.replace(sc, speed=30.0)): rebuild
+            passes = []
         if self.vehicle is not None:
             if passes:
                 raise ValueError("give either vehicle/speed/lane_offset or passes, not both")
             if self.speed is None:
                 raise ValueError("speed (m/s) is required with vehicle=")
-            passes = [VehiclePass(self.vehicle, self.speed, self.lane_offset)]
+            passes = [_ShorthandPass(self.vehicle, self.speed, self.lane_offset)]
         if not passes:
             raise ValueError("a Scenario needs a vehicle (vehicle=, speed=) or passes=[...]")
         for i, p in enumerate(passes):

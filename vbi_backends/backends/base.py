@@ -91,8 +91,7 @@ class Backend(abc.ABC):
             if dim == 2 and 1 in self.bridge_dimensions and callable(eq):
                 import dataclasses
 
-                sc = dataclasses.replace(scenario, bridge=eq(), vehicle=None, speed=None,
-                                         passes=scenario.passes)
+                sc = dataclasses.replace(scenario, bridge=eq())
                 return sc
             raise ValueError(f"backend {self.name!r} accepts bridges of dimension "
                              f"{self.bridge_dimensions}; {scenario.bridge.name!r} has "
