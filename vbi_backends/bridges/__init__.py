@@ -8,5 +8,22 @@ from __future__ import annotations
 
 from .base import Bridge, rayleigh_coefficients
 from .beam import BeamBridge, beam
+from .deck import DeckBridge, girder_deck, slab
+from .frame import FrameSection
+from .matrices import MatrixBridge, from_matrices
+from .presets import continuous_slab, girder_bridge
 
-__all__ = ["BeamBridge", "Bridge", "beam", "rayleigh_coefficients"]
+__all__ = [
+    "BeamBridge",
+    "Bridge",
+    "DeckBridge",
+    "FrameSection",
+    "MatrixBridge",
+    "beam",
+    "continuous_slab",
+    "from_matrices",
+    "girder_bridge",
+    "girder_deck",
+    "rayleigh_coefficients",
+    "slab",
+]

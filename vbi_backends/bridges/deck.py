@@ -61,6 +61,11 @@ class DeckBridge(Bridge):
         Free-DOF number of every mesh DOF, -1 for constrained ones.
     spans : tuple of float
         Span lengths, m; the supports are at their cumulative stations.
+    rayleigh : (float, float)
+        Rayleigh coefficients ``(a0, a1)`` of ``C = a0 M + a1 K`` (zeros: undamped).
+    material : dict
+        The generator's material and section data (``E``, ``nu``, ``thickness``,
+        ``density``, ``mass``; girder data for girder decks).
     """
 
     x_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -72,6 +77,8 @@ class DeckBridge(Bridge):
     moment_rows: sp.csr_matrix | None = None
     equivalent_EI: float = math.nan
     mass_per_length: float = math.nan
+    rayleigh: tuple[float, float] = (0.0, 0.0)
+    material: dict = field(default_factory=dict)
     dimension: int = 2
 
     @property
@@ -188,15 +195,21 @@ class DeckBridge(Bridge):
         return self.equivalent_EI, self.mass_per_length
 
     def equivalent_beam(self, n_elements: int | None = None) -> Bridge:
-        """The equivalent Euler-Bernoulli beam (same spans, EI, mass per length).
+        """The equivalent Euler-Bernoulli beam: same spans, the EI and mass per
+        length of :meth:`equivalent_beam_properties`, the same Rayleigh
+        coefficients ``(a0, a1)`` (so equal frequencies get equal damping).
 
-        Requires :func:`vbi_backends.bridges.beam` (the beam module).
+        Parameters
+        ----------
+        n_elements : int, optional
+            Beam elements (default: the deck's element count along ``x``, >= 20).
         """
-        from . import beam as beam_mod  # noqa: F401 (module provided by the beam engineer)
         from .beam import beam
-        ne = n_elements if n_elements is not None else max(2 * (self.x_nodes.size - 1), 20)
+        ne = n_elements if n_elements is not None else max(self.x_nodes.size - 1, 20)
+        a0, a1 = self.rayleigh
         return beam(spans=list(self.spans), EI=self.equivalent_EI,
-                    mass_per_length=self.mass_per_length, n_elements=ne)
+                    mass_per_length=self.mass_per_length, n_elements=ne,
+                    damping={"a0": a0, "a1": a1})
 
 
 # ---------------------------------------------------------------------------------------------
@@ -276,7 +289,11 @@ def _tributary(y: np.ndarray) -> np.ndarray:
 def _apply_damping(br: DeckBridge, damping: float, damping_modes: tuple[int, int]) -> None:
     zeta = check_positive("damping", damping, allow_zero=True)
     if zeta > 0:
-        br.with_rayleigh_damping(zeta, modes=damping_modes)
+        from .base import rayleigh_coefficients
+        f, _ = br.eigen(max(damping_modes))
+        a0, a1 = rayleigh_coefficients(f[damping_modes[0] - 1], f[damping_modes[1] - 1], zeta)
+        br.C = (a0 * br.M + a1 * br.K).tocsr()
+        br.rayleigh = (a0, a1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -399,7 +416,8 @@ def slab(length: float, width: float, thickness: float, E: float = 3.5e10, nu: f
                     name=name or f"MITC4 slab {list(spans_t)} m x {width} m, t = {t} m",
                     x_nodes=xg, y_nodes=yg, dofs_per_node=3, free_index=free_index,
                     spans=spans_t, moment_centres=centres, moment_rows=mom,
-                    equivalent_EI=E * t**3 * width / 12, mass_per_length=density * t * width)
+                    equivalent_EI=E * t**3 * width / 12, mass_per_length=density * t * width,
+                    material=dict(E=E, nu=nu, thickness=t, density=density, mass=mass))
     _apply_damping(br, damping, damping_modes)
     return br
 
@@ -565,7 +583,9 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
                                   f"width {width} m"),
                     x_nodes=xg, y_nodes=yg, dofs_per_node=6, free_index=free_index,
                     spans=spans_t, moment_centres=centres, moment_rows=mom,
-                    equivalent_EI=float(ei), mass_per_length=float(mpl))
+                    equivalent_EI=float(ei), mass_per_length=float(mpl),
+                    material=dict(E=E, nu=nu, thickness=t, density=density, mass=mass,
+                                  girder=girder, girder_offset=e, diaphragm=diaphragm))
     br.girder_y = y_gird
     _apply_damping(br, damping, damping_modes)
     return br
