@@ -365,16 +365,17 @@ class Result:
     def plot(self, path: str | Path | None = None, fig: Any = None) -> Any:
         """Figure: midspan displacement (dynamic and quasi-static), contact forces, body
         acceleration. Saved to ``path`` when given; returns the matplotlib Figure."""
-        import matplotlib
-
-        if path is not None and fig is None:
-            matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
         if fig is None:
-            fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-        else:
-            axes = fig.subplots(3, 1, sharex=True)
+            if path is not None:
+                # no pyplot (and no backend switch) when only writing a file
+                from matplotlib.figure import Figure
+
+                fig = Figure(figsize=(8, 8))
+            else:
+                import matplotlib.pyplot as plt
+
+                fig = plt.figure(figsize=(8, 8))
+        axes = fig.subplots(3, 1, sharex=True)
         ax = axes[0]
         ax.plot(self.t, self.displacement[:, 0] * 1e3, label="dynamic")
         ax.plot(self.t, self.static_displacement[:, 0] * 1e3, "--", label="quasi-static")
@@ -397,7 +398,6 @@ class Result:
         fig.tight_layout()
         if path is not None:
             fig.savefig(path)
-            plt.close(fig)
         return fig
 
 
