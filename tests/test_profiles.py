@@ -393,3 +393,15 @@ def test_bad_spectrum():
         fft_synthesize(g, np.zeros(g.nf + 1, complex))
     with pytest.raises(ValueError, match="amplitudes must be one of"):
         spectral_noise(np.random.default_rng(0), 4, "uniform")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["fft", "harmonic"])
+def test_classify_many_seeds(method):
+    # 20 seeds per class, 500 m: the fitted gd0 must stay inside the class band
+    # (a factor 2 either side of the class value) for every one of them
+    for road_class in "ABCDEFGH":
+        psd = rs.ISO8608(road_class)
+        got = [profile(psd, 500.0, 0.05, seed=s, method=method).classify().road_class
+               for s in range(20)]
+        assert got == [road_class] * 20, (road_class, got)
