@@ -116,7 +116,7 @@ def bin_variances(psd: RoadPSD, edges: np.ndarray) -> np.ndarray:
     e = np.clip(np.asarray(edges, dtype=float), psd.n_min, psd.n_max)
     a, b = e[:-1], e[1:]
     out = np.zeros(a.shape)
-    knots = _power_law_knots(psd)
+    knots = _power_law_knots(psd) if psd.bounded else None
     if knots is None:
         for i in np.flatnonzero(b > a):
             out[i] = psd.variance(a[i], b[i])
