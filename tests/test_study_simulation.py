@@ -44,9 +44,8 @@ def test_wheel_paths_of_the_h20_44():
 def test_roads_are_paired_across_descriptions_speeds_and_backends():
     st = real()
     br = vbi.bridges.beam(spans=[20.0], EI=3.0e10, mass_per_length=15000.0, n_elements=10)
-    veh = vbi.vehicles.h20_44()
     tasks = st.tasks()
-    roads = {t.key: road_for(st, t, br, veh, 0.25) for t in tasks}
+    roads = {t.key: road_for(st, t, br) for t in tasks}
     for t in tasks:
         z = roads[t.key].z
         same_sample = [u for u in tasks if u.sample == t.sample]
@@ -110,7 +109,7 @@ def test_extra_output_point_and_time_histories(tmp_path):
     ({"bridge": {"type": "tower"}}, r"\[bridge\] type must be one of"),
     ({"bridge": {"type": "beam", "spanz": [20.0]}}, r"\[bridge\] \(beam\)"),
     ({"vehicle": {"type": "bicycle"}}, r"\[vehicle\] type must be one of"),
-    ({"road": {"class": "C", "approach": 1.0}}, "approach must be >= the vehicle length"),
+    ({"road": {"class": "C", "approach": 1.0}}, "approach must be >= start"),
     ({"road": {"class": "C", "dx": 0.5}}, "dx must be <= 1/"),
     ({"scenario": {"dt": 1.0}}, "dt=1 s is too coarse"),
     ({"bumps": [{"x": 5.0, "height": 0.02}]}, r"bumps\[0\]"),
@@ -134,3 +133,31 @@ def test_real_study_table_is_identical_for_1_and_2_workers(tmp_path):
     assert r1.n_ok == r2.n_ok == st.n_tasks == 8
     for name in ("metrics.csv", "summary.csv"):
         assert (tmp_path / "w1" / name).read_bytes() == (tmp_path / "w2" / name).read_bytes()
+
+
+def test_two_trucks_side_by_side_and_following():
+    """[[vehicles]]: a truck in each lane plus a follower; the road has one track per
+    wheel path, and the extra load raises the static response (so the metrics change)."""
+    d = copy.deepcopy(REAL)
+    del d["vehicle"]
+    d["road"]["approach"] = 20.0
+    d["vehicles"] = [{"type": "h20_44", "lane_offset": 1.75, "start": 10.0},
+                     {"type": "h20_44", "lane_offset": -1.75, "start": 0.0}]
+    st = Study.from_dict(d)
+    br = vbi.bridges.beam(spans=[20.0], EI=3.0e10, mass_per_length=15000.0, n_elements=10)
+    road = road_for(st, st.tasks()[0], br)
+    np.testing.assert_allclose(road.y, [-2.665, -0.835, 0.835, 2.665])
+    veh = vbi.vehicles.h20_44()
+    # approach + deck + (start + length) of the lead truck + margin, on the dx = 0.1 grid
+    assert abs(road.x[-1] - (20.0 + 20.0 + (10.0 + veh.length) + 2.0)) <= 0.05 + 1e-12
+    two = simulate_task(st, st.tasks()[0])
+    one = simulate_task(real(), real().tasks()[0])
+    assert set(two) == set(one)
+    assert two["max_contact_force"] > 0 and np.isfinite(two["daf_deflection"])
+    assert two != one
+    with pytest.raises(StudyError, match="exactly one of a \\[vehicle\\] table"):
+        Study.from_dict({**d, "vehicle": {"type": "h20_44"}})
+    bad = copy.deepcopy(d)
+    bad["vehicles"][0]["start"] = -1.0
+    with pytest.raises(StudyError, match=r"vehicles\[0\] start must be >= 0"):
+        Study.from_dict(bad)

@@ -68,8 +68,8 @@ METRICS: dict[str, tuple[str, bool, str]] = {
 
 DEFAULT_QUANTITIES: tuple[str, ...] = tuple(METRICS)
 
-_SECTIONS = ("study", "grid", "road", "bridge", "vehicle", "bumps", "scenario", "outputs",
-             "summary", "backend_options", "task")
+_SECTIONS = ("study", "grid", "road", "bridge", "vehicle", "vehicles", "bumps", "scenario",
+             "outputs", "summary", "backend_options", "task")
 _STUDY_KEYS = ("name", "title", "seed", "samples")
 _GRID_KEYS = ("speeds", "descriptions", "backends")
 _ROAD_KEYS = ("class", "gd0", "w", "n0", "n_min", "n_max", "psd", "dx", "approach")
@@ -156,8 +156,12 @@ class Study:
         Road surface descriptions compared.
     backends : tuple of str
         Interaction backends compared.
-    road, bridge, vehicle : dict
-        Road spectrum and sampling, bridge factory and vehicle factory settings.
+    road, bridge : dict
+        Road spectrum and sampling, bridge factory settings.
+    vehicles : tuple of dict
+        One table per vehicle (factory ``type``, its keyword arguments,
+        ``lane_offset`` and ``start`` in m); all run at the task's speed. The file
+        gives either one ``[vehicle]`` table or an array ``[[vehicles]]``.
     bumps : tuple of dict
         Discrete bumps (keyword arguments of :class:`vbi_backends.Bump`).
     scenario : dict
@@ -194,7 +198,7 @@ class Study:
     backends: tuple[str, ...]
     road: dict[str, Any]
     bridge: dict[str, Any]
-    vehicle: dict[str, Any]
+    vehicles: tuple[dict[str, Any], ...]
     bumps: tuple[dict[str, Any], ...] = ()
     scenario: dict[str, Any] = field(default_factory=dict)
     quantities: tuple[str, ...] = DEFAULT_QUANTITIES
@@ -217,7 +221,8 @@ class Study:
         Parameters
         ----------
         data : mapping
-            Tables ``study``, ``grid``, ``road``, ``bridge``, ``vehicle`` and the
+            Tables ``study``, ``grid``, ``road``, ``bridge``, ``vehicle`` (or the
+            array ``vehicles``) and the
             optional ``bumps``, ``outputs``, ``summary``, ``backend_options``, ``task``.
         source : str
             Where the definition came from (for messages only).
@@ -232,9 +237,12 @@ class Study:
         if not isinstance(data, Mapping):
             raise StudyError(f"a study definition must be a table; got {type(data).__name__}")
         _check_keys("study file", data, _SECTIONS)
-        for req in ("study", "grid", "road", "bridge", "vehicle"):
+        for req in ("study", "grid", "road", "bridge"):
             if req not in data:
                 raise StudyError(f"study file: missing table [{req}]")
+        if ("vehicle" in data) == ("vehicles" in data):
+            raise StudyError("study file: give exactly one of a [vehicle] table or an array "
+                             "of [[vehicles]] tables")
         st = _table(data, "study")
         _check_keys("[study]", st, _STUDY_KEYS)
         name = str(st.get("name", Path(source).stem if source else "study"))
@@ -275,10 +283,28 @@ class Study:
         _check_keys("[road]", road, _ROAD_KEYS)
         _check_road(road)
         bridge = dict(_table(data, "bridge"))
-        vehicle = dict(_table(data, "vehicle"))
-        for label, tab in (("[bridge]", bridge), ("[vehicle]", vehicle)):
+        if "vehicle" in data:
+            vehicles: tuple[dict[str, Any], ...] = (dict(_table(data, "vehicle")),)
+            vlabels = ["[vehicle]"]
+        else:
+            raw = data["vehicles"]
+            if (not isinstance(raw, list) or not raw
+                    or not all(isinstance(v, Mapping) for v in raw)):
+                raise StudyError("vehicles must be a non-empty array of tables ([[vehicles]]); "
+                                 f"got {raw!r}")
+            vehicles = tuple(dict(v) for v in raw)
+            vlabels = [f"vehicles[{i}]" for i in range(len(vehicles))]
+        for label, tab in (("[bridge]", bridge), *zip(vlabels, vehicles)):
             if "type" not in tab or not isinstance(tab["type"], str):
                 raise StudyError(f"{label} type is required (the name of a factory function)")
+        for label, tab in zip(vlabels, vehicles):
+            for k in ("lane_offset", "start"):
+                v = tab.get(k, 0.0)
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise StudyError(f"{label} {k} must be a finite number (m); got {v!r}")
+            if tab.get("start", 0.0) < 0:
+                raise StudyError(f"{label} start must be >= 0 m (road coordinate of the "
+                                 f"rearmost wheel at t = 0); got {tab['start']!r}")
         bumps_raw = data.get("bumps", [])
         if not isinstance(bumps_raw, list) or not all(isinstance(b, Mapping) for b in bumps_raw):
             raise StudyError("bumps must be an array of tables ([[bumps]]); "
@@ -352,7 +378,7 @@ class Study:
 
         return cls(name=name, title=title, seed=seed, samples=samples, speeds=speeds,
                    descriptions=descriptions, backends=backends, road=road, bridge=bridge,
-                   vehicle=vehicle, bumps=bumps, scenario=scenario, quantities=quantities,
+                   vehicles=vehicles, bumps=bumps, scenario=scenario, quantities=quantities,
                    points=tuple(points),
                    time_histories=time_histories, reference=reference,
                    reference_backend=reference_backend,
@@ -367,7 +393,8 @@ class Study:
                       "samples": self.samples},
             "grid": {"speeds": list(self.speeds), "descriptions": list(self.descriptions),
                      "backends": list(self.backends)},
-            "road": dict(self.road), "bridge": dict(self.bridge), "vehicle": dict(self.vehicle),
+            "road": dict(self.road), "bridge": dict(self.bridge),
+            "vehicles": [dict(v) for v in self.vehicles],
             "bumps": [dict(b) for b in self.bumps],
             "scenario": dict(self.scenario),
             "outputs": {"quantities": list(self.quantities), "points": list(self.points),

@@ -266,7 +266,8 @@ def _write_report(study: Study, rows: Sequence[dict[str, Any]], summary: list[di
         f"- backends: {', '.join(study.backends)}",
         f"- road: {_kv(study.road)}",
         f"- bridge: {_kv(study.bridge)}",
-        f"- vehicle: {_kv(study.vehicle)}",
+        *[f"- vehicle {i}: {_kv(v)}" if len(study.vehicles) > 1 else f"- vehicle: {_kv(v)}"
+          for i, v in enumerate(study.vehicles)],
     ]
     if study.bumps:
         lines.append(f"- bumps: {'; '.join(_kv(b) for b in study.bumps)}")

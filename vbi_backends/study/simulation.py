@@ -2,27 +2,31 @@
 
 For a task ``(sample, speed, description, backend)``:
 
-1. the bridge is built by ``vbi_backends.bridges.<type>(**[bridge])`` and the
-   vehicle by ``vbi_backends.vehicles.<type>(**[vehicle])`` (``lane_offset``
-   removed); both are cached per worker process (they do not depend on the task);
+1. the bridge is built by ``vbi_backends.bridges.<type>(**[bridge])`` and each
+   vehicle by ``vbi_backends.vehicles.<type>(**table)`` (``lane_offset`` and
+   ``start`` removed); both are cached per worker process (they do not depend
+   on the task);
 2. the road: :func:`roadsurf.tracks` of the study spectrum, one track per
-   distinct lateral wheel path of the FULL vehicle (where its wheels read the
-   road, ``lane_offset + y``, ascending), over ``approach + deck length + vehicle length + 2 m``
-   with step ``dx``, ``coherence = description`` and
+   distinct lateral wheel path of the FULL vehicles (where their wheels read the
+   road, ``lane_offset + y``, ascending), over :func:`road_length` (``approach +
+   deck length + vehicle length + 2 m`` for one vehicle starting at 0) with step
+   ``dx``, ``coherence = description`` and
    ``seed = SeedSequence(study_seed, spawn_key=(sample,))``. The road length and
    the paths do not depend on the speed or the backend, so one sample is one
    road for every speed and backend; reduced (planar, vertical) vehicles read
    the average of the tracks under the wheels they replace (the framework's
    rule). For every description but ``"surface"`` track 0 is bit-identical
    across descriptions (:mod:`roadsurf.tracks` pairing contract);
-3. :class:`vbi_backends.Scenario` with the bumps, ``approach``, the output
+3. :class:`vbi_backends.Scenario` with one :class:`~vbi_backends.VehiclePass`
+   per vehicle (all at the task's speed), the bumps, ``approach``, the output
    points and the ``[scenario]`` settings, run by
    ``vbi_backends.simulate(scenario, backend, **[backend_options.<backend>])``;
 4. the metrics (see :data:`~vbi_backends.study.definition.METRICS`):
    ``daf_deflection``/``daf_moment`` from :meth:`Result.daf` at each output
    point, ``max_contact_force`` the largest wheel force (N), ``dlc`` the largest
-   wheel DLC, ``liftoff_count`` the total number of lift-off events, and the raw
-   and ``Wk``-weighted body acceleration RMS of the vehicle while on the deck.
+   wheel DLC, ``liftoff_count`` the total number of lift-off events (all wheels
+   of all vehicles), and the raw and ``Wk``-weighted body acceleration RMS of the
+   FIRST vehicle while it is on the deck.
 """
 
 from __future__ import annotations
@@ -37,7 +41,8 @@ import numpy as np
 
 from .definition import Study, StudyError, Task, road_psd
 
-__all__ = ["build_bridge", "build_vehicle", "check_models", "road_for", "run_simulation"]
+__all__ = ["build_bridge", "build_vehicle", "build_vehicles", "check_models", "road_for",
+           "road_length", "run_simulation", "wheel_paths"]
 
 #: Road length beyond the front axle's last position, m (constant: pairing).
 ROAD_MARGIN = 2.0
@@ -75,27 +80,36 @@ def build_bridge(study: Study) -> Any:
 
 
 @functools.lru_cache(maxsize=8)
-def _vehicle_cached(spec: str) -> Any:
+def _vehicle_cached(spec: str, label: str) -> Any:
     import vbi_backends as vbi
 
     d = json.loads(spec)
     d.pop("lane_offset", None)
+    d.pop("start", None)
     kind = d.pop("type")
     if kind not in _VEHICLE_TYPES:
-        raise StudyError(f"[vehicle] type must be one of {', '.join(map(repr, _VEHICLE_TYPES))}"
+        raise StudyError(f"{label} type must be one of {', '.join(map(repr, _VEHICLE_TYPES))}"
                          f"; got {kind!r}")
     try:
         return getattr(vbi.vehicles, kind)(**d)
     except TypeError as exc:
-        raise StudyError(f"[vehicle] ({kind}): {exc}") from None
+        raise StudyError(f"{label} ({kind}): {exc}") from None
+
+
+def build_vehicles(study: Study) -> list[tuple[Any, float, float]]:
+    """The study's vehicles as ``(vehicle, lane_offset, start)`` (m), cached per process."""
+    out = []
+    for i, tab in enumerate(study.vehicles):
+        label = "[vehicle]" if len(study.vehicles) == 1 else f"vehicles[{i}]"
+        veh = _vehicle_cached(json.dumps(tab, sort_keys=True), label)
+        out.append((veh, float(tab.get("lane_offset", 0.0)), float(tab.get("start", 0.0))))
+    return out
 
 
 def build_vehicle(study: Study) -> tuple[Any, float]:
-    """The study's vehicle and its lane offset (m)."""
-    lane = study.vehicle.get("lane_offset", 0.0)
-    if isinstance(lane, bool) or not isinstance(lane, (int, float)) or not math.isfinite(lane):
-        raise StudyError(f"[vehicle] lane_offset must be a finite number (m); got {lane!r}")
-    return _vehicle_cached(json.dumps(study.vehicle, sort_keys=True)), float(lane)
+    """The first vehicle of the study and its lane offset (m)."""
+    veh, lane, _ = build_vehicles(study)[0]
+    return veh, lane
 
 
 def wheel_paths(vehicle: Any, lane_offset: float) -> np.ndarray:
@@ -111,14 +125,28 @@ def wheel_paths(vehicle: Any, lane_offset: float) -> np.ndarray:
     return np.unique(np.round(np.asarray(ys), 12))
 
 
-def road_for(study: Study, task: Task, bridge: Any, vehicle: Any, lane_offset: float) -> Any:
+def road_length(study: Study, bridge: Any) -> float:
+    """Length of the generated road, m (independent of the speed and the backend).
+
+    The run ends when the rearmost wheel of the last vehicle leaves the deck; all
+    vehicles have the task's speed, so the front axle of vehicle ``i`` is then at
+    ``deck_end + start_i + length_i - min(start)``.
+    """
+    vehs = build_vehicles(study)
+    approach = float(study.road.get("approach", DEFAULT_APPROACH))
+    deck_end = approach + bridge.length
+    front = max(s + v.length for v, _, s in vehs) - min(s for _, _, s in vehs)
+    return deck_end + front + ROAD_MARGIN
+
+
+def road_for(study: Study, task: Task, bridge: Any) -> Any:
     """The random wheel tracks of ``task`` (depends on its sample and description only)."""
     import roadsurf as rs
 
-    approach = float(study.road.get("approach", DEFAULT_APPROACH))
+    paths = np.unique(np.concatenate([wheel_paths(v, lane)
+                                      for v, lane, _ in build_vehicles(study)]))
     dx = float(study.road.get("dx", DEFAULT_DX))
-    length = approach + bridge.length + vehicle.length + ROAD_MARGIN
-    return rs.tracks(road_psd(study.road), wheel_paths(vehicle, lane_offset), length, dx,
+    return rs.tracks(road_psd(study.road), paths, road_length(study, bridge), dx,
                      coherence=task.description, seed=task.seed_sequence(study.seed))
 
 
@@ -126,11 +154,11 @@ def _scenario(study: Study, task: Task, road: Any) -> Any:
     import vbi_backends as vbi
 
     bridge = build_bridge(study)
-    vehicle, lane = build_vehicle(study)
+    passes = [vbi.VehiclePass(v, task.speed, lane, start)
+              for v, lane, start in build_vehicles(study)]
     bumps = [vbi.Bump(**b) for b in study.bumps]
     points = [p for p in study.points if p != "midspan"]
-    return vbi.Scenario(bridge=bridge, vehicle=vehicle, speed=task.speed, lane_offset=lane,
-                        road=road, bumps=bumps,
+    return vbi.Scenario(bridge=bridge, passes=passes, road=road, bumps=bumps,
                         approach=float(study.road.get("approach", DEFAULT_APPROACH)),
                         output_points=points, **study.scenario)
 
@@ -177,9 +205,7 @@ def metrics_of(study: Study, res: Any) -> dict[str, float]:
 
 def run_simulation(study: Study, task: Task) -> Any:
     """Simulate ``task`` and return its metrics (and time histories if asked for)."""
-    bridge = build_bridge(study)
-    vehicle, lane = build_vehicle(study)
-    road = road_for(study, task, bridge, vehicle, lane)
+    road = road_for(study, task, build_bridge(study))
     res = _simulate(study, task, road)
     metrics = metrics_of(study, res)
     if not study.time_histories:
@@ -210,7 +236,7 @@ def check_models(study: Study) -> None:
 
     try:
         build_bridge(study)
-        vehicle, _ = build_vehicle(study)
+        vehs = build_vehicles(study)
         for b in study.backends:
             cls = vbi.get_backend(b)
             with warnings.catch_warnings():
@@ -225,9 +251,10 @@ def check_models(study: Study) -> None:
             except TypeError as exc:
                 raise StudyError(f"bumps[{i}]: {exc}") from None
         approach = float(study.road.get("approach", DEFAULT_APPROACH))
-        if approach < vehicle.length:
-            raise StudyError(f"[road] approach must be >= the vehicle length "
-                             f"({vehicle.length:g} m) so that it starts off the deck; "
+        need = max(start + v.length for v, _, start in vehs)
+        if approach < need:
+            raise StudyError(f"[road] approach must be >= start + vehicle length "
+                             f"({need:g} m) so that every vehicle starts off the deck; "
                              f"got {approach:g}")
         sc = _scenario(study, study.tasks()[0], None)
         sc.time_step()
