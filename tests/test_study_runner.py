@@ -20,6 +20,7 @@ from vbi_backends.study import (
     Study,
     StudyError,
     StudyStore,
+    read_metrics,
     run_study,
     synthetic_task,
 )
@@ -63,13 +64,13 @@ def test_tables_identical_for_1_and_2_workers_and_dask(tmp_path):
         assert read_bytes(tmp_path / "w2", name) == ref
         assert read_bytes(tmp_path / "dask", name) == ref
     # ...and equal to the bit to a bare loop over the task function (repr round trip).
-    header, rows = read_csv(tmp_path / "w1" / "metrics.csv")
-    assert len(rows) == st.n_tasks
-    for task, row in zip(st.tasks(), rows):
-        assert row[:4] == [str(task.sample), repr(task.speed), task.description, task.backend]
+    cols = read_metrics(tmp_path / "w1")
+    assert len(cols["sample"]) == st.n_tasks
+    for i, task in enumerate(st.tasks()):
+        assert (cols["sample"][i], cols["speed"][i], cols["description"][i],
+                cols["backend"][i]) == (task.sample, task.speed, task.description, task.backend)
         expected = synthetic_task(st, task)
-        got = dict(zip(header[5:], map(float, row[5:])))
-        assert got == expected
+        assert {n: cols[n][i] for n in expected} == expected
 
 
 def test_failed_task_is_recorded_and_retried(tmp_path):

@@ -30,7 +30,13 @@ from .definition import (
 )
 from .runner import Progress, StudyRun, execute_task, run_study
 from .store import StudyStore, TaskOutcome
-from .summary import PairedDifference, metrics_table, paired_difference, summarize
+from .summary import (
+    PairedDifference,
+    metrics_table,
+    paired_difference,
+    read_metrics,
+    summarize,
+)
 from .tasks import simulate_task, synthetic_task
 
 __all__ = [
@@ -49,6 +55,7 @@ __all__ = [
     "load_study",
     "metrics_table",
     "paired_difference",
+    "read_metrics",
     "run_study",
     "simulate_task",
     "summarize",

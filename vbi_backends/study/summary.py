@@ -30,8 +30,8 @@ import numpy as np
 
 from .definition import Study
 
-__all__ = ["PairedDifference", "metrics_table", "paired_difference", "summarize",
-           "write_csv"]
+__all__ = ["PairedDifference", "metrics_table", "paired_difference", "read_metrics",
+           "summarize", "write_csv"]
 
 
 @dataclass(frozen=True)
@@ -179,3 +179,35 @@ def read_csv(path: str | os.PathLike[str]) -> tuple[list[str], list[list[str]]]:
     with open(path, newline="", encoding="utf-8") as fh:
         r = list(csv.reader(fh))
     return r[0], r[1:]
+
+
+def read_metrics(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Read a study's ``metrics.csv`` (or its folder) as columns.
+
+    Returns
+    -------
+    dict of str to ndarray, each of shape (n_tasks,)
+        ``sample`` (int), ``speed`` (float, m/s), ``description``, ``backend``,
+        ``status`` (str) and one float column per metric, exactly as stored
+        (the CSV holds ``repr`` floats).
+
+    Examples
+    --------
+    >>> m = read_metrics("demo-results")                          # doctest: +SKIP
+    >>> sel = (m["description"] == "identical") & (m["speed"] == 20.0)  # doctest: +SKIP
+    >>> m["daf_deflection"][sel].mean()                            # doctest: +SKIP
+    """
+    p = os.fspath(path)
+    if os.path.isdir(p):
+        p = os.path.join(p, "metrics.csv")
+    header, rows = read_csv(p)
+    cols = list(zip(*rows)) if rows else [()] * len(header)
+    out: dict[str, np.ndarray] = {}
+    for name, col in zip(header, cols):
+        if name == "sample":
+            out[name] = np.array(col, dtype=int)
+        elif name in ("description", "backend", "status"):
+            out[name] = np.array(col, dtype=str)
+        else:
+            out[name] = np.array([float(v) for v in col], dtype=float)
+    return out
