@@ -248,18 +248,23 @@ def _parse_csv(p: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], np.ndarr
     if any(not c for c in names) or len(set(names)) != len(names):
         raise ValueError(f"{p}: line {header_line}: header must be distinct non-empty column "
                          f"names separated by commas; got {lines[i]!r}")
-    rows = [(k, ln) for k, ln in enumerate(lines[i + 1:], start=i + 2)  # 1-based numbers
-            if ln.strip() and not ln.lstrip().startswith("#")]
-    if not rows:
+    body = lines[i + 1:]
+    keep = [bool(ln.strip()) and not ln.lstrip().startswith("#") for ln in body]
+    if all(keep):
+        line_no = np.arange(i + 2, i + 2 + len(body))  # 1-based line numbers
+    else:
+        line_no = np.flatnonzero(keep) + i + 2
+        body = [ln for ln, k in zip(body, keep) if k]
+    if not body:
         raise ValueError(f"{p}: no data rows after the header on line {header_line}")
     ncol = len(names)
     try:
-        data = np.array([ln.split(",") for _, ln in rows], dtype=float)
-        ok = data.ndim == 2 and data.shape[1] == ncol
+        data = np.loadtxt(body, delimiter=",", ndmin=2, dtype=float, comments=None)
+        ok = data.shape == (len(body), ncol)
     except ValueError:
         ok = False
     if not ok:
-        for lineno, ln in rows:  # slow path: find and name the first bad cell
+        for lineno, ln in zip(line_no, body):  # slow path: find and name the first bad cell
             cells = ln.split(",")
             if len(cells) != ncol:
                 raise ValueError(f"{p}: line {lineno}: expected {ncol} cells "
@@ -274,10 +279,10 @@ def _parse_csv(p: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], np.ndarr
     bad = ~np.isfinite(data)
     if bad.any():
         r, c = np.argwhere(bad)[0]
-        raise ValueError(f"{p}: line {rows[r][0]}, column {names[c]!r}: {data[r, c]} is not a "
+        raise ValueError(f"{p}: line {line_no[r]}, column {names[c]!r}: {data[r, c]} is not a "
                          f"finite number")
     cols = {name: np.ascontiguousarray(data[:, j]) for j, name in enumerate(names)}
-    return cols, meta, np.array([ln for ln, _ in rows])
+    return cols, meta, line_no
 
 
 def _check_abscissa(p: Path, x: np.ndarray, name: str, lines: np.ndarray | None) -> None:
