@@ -84,7 +84,12 @@ def best(f, repeat: int = 2) -> float:
     return min(f() for _ in range(repeat))
 
 
-def commit_cost(n: int = 200) -> float:
+def commit_cost(n: int = 200, repeat: int = 3) -> float:
+    """Median over ``repeat`` runs of the time of one ``StudyStore.record``, s."""
+    return sorted(_commit_cost(n) for _ in range(repeat))[repeat // 2]
+
+
+def _commit_cost(n: int) -> float:
     st = study({"function": "vbi_backends.study.tasks:synthetic_task"}, samples=n)
     tasks = st.tasks()[:n]
     with tempfile.TemporaryDirectory() as tmp:
@@ -162,8 +167,11 @@ def main() -> None:
              f"{1e3 * (e1_out - e_bare) / n_e:.2f} |",
              f"| one SQLite commit (WAL, synchronous=FULL), included above | "
              f"{1e3 * commit:.2f} |", "",
-             "The runner's fixed cost (pool start-up) is included in the per-task figures; "
-             "against tasks of 0.1-1 s (one crossing) the overhead is a few per cent at most.",
+             "The runner's fixed cost (pool start-up) is included in the per-task figures. "
+             "The parent commits task k while the workers compute the next ones, so the "
+             "commit (an fsync) overlaps the work: the runner costs less per task than one "
+             "commit, and it caps the throughput at about 1/commit tasks per second, far "
+             "above what crossings of 0.1-1 s need (overhead well under 1 %).",
              END]
     section = "\n".join(text) + "\n"
     old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
