@@ -356,3 +356,14 @@ def test_half_car_two_wheels_vs_modal_solve_ivp(beam50):
     # the force increment is a small difference (DLC ~0.3 %) of the deck and axle
     # displacements, so its relative error is larger: measured 1.6e-3 and 2.0e-3
     assert np.all(err < 1e-2 * dp), (err, dp)
+
+
+def test_influence_cache_does_not_change_results(beam50):
+    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.h20_44(), speed=20.0,
+                      bumps=[vbi.Bump(x=15.0, height=0.02, length=0.5)])
+    a = vbi.simulate(sc, "planar", influence_cache=True)
+    b = vbi.simulate(sc, "planar", influence_cache=False)
+    assert a.metadata["influence_cache"] and not b.metadata["influence_cache"]
+    # the same linear algebra in a different order: round-off
+    np.testing.assert_allclose(a.displacement, b.displacement, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(a.contact_force, b.contact_force, rtol=1e-9)

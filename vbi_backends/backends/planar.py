@@ -16,6 +16,9 @@ store_dofs : bool or "auto", default "auto"
     Keep the full bridge DOF history (any deck point can then be queried).
 max_iter : int, default 50
     Active-set iterations per step.
+influence_cache : bool or "auto", default "auto"
+    Precompute ``Kb*^-1 e_k`` for the DOFs the wheels touch (one back-substitution
+    per step instead of 1 + n_wheels).
 """
 
 from __future__ import annotations
@@ -37,7 +40,8 @@ class PlanarBackend(Backend):
     description: ClassVar[str] = "2D pitch-plane vehicles fully coupled with a beam (Newmark)"
     bridge_dimensions: ClassVar[tuple[int, ...]] = (1,)
     default_options: ClassVar[dict[str, Any]] = {
-        "alpha": 0.0, "contact_stiffness": None, "store_dofs": "auto", "max_iter": 50}
+        "alpha": 0.0, "contact_stiffness": None, "store_dofs": "auto", "max_iter": 50,
+        "influence_cache": "auto"}
 
     def reduce(self, vehicle: Vehicle) -> Vehicle:
         """The vehicle model this backend simulates."""
@@ -59,6 +63,7 @@ class PlanarBackend(Backend):
         o = self.options
         out = solve_coupled(scenario, vehicles, alpha=float(o["alpha"]),
                             contact_stiffness=o["contact_stiffness"],
-                            store_dofs=o["store_dofs"], max_iter=o["max_iter"])
+                            store_dofs=o["store_dofs"], max_iter=o["max_iter"],
+                            influence_cache=o["influence_cache"])
         out["metadata"]["reduced_vehicles"] = [v.name for v in vehicles]
         return out
