@@ -161,3 +161,31 @@ def test_two_trucks_side_by_side_and_following():
     bad["vehicles"][0]["start"] = -1.0
     with pytest.raises(StudyError, match=r"vehicles\[0\] start must be >= 0"):
         Study.from_dict(bad)
+
+
+def test_large_deck_eigen_is_bit_reproducible_within_a_process():
+    """Studies need bit-identical results whatever the task order in a worker: the
+    shift-invert Lanczos of a large deck (n_dof > 400) must not depend on earlier
+    ARPACK calls (ARPACK's own random start vector does)."""
+    br = vbi.bridges.slab(length=20.0, width=8.0, thickness=0.8, mesh=(24, 8))
+    assert br.n_dof > 400
+    f1, s1 = br.eigen(5)
+    f2, s2 = br.eigen(5)
+    np.testing.assert_array_equal(f1, f2)
+    np.testing.assert_array_equal(s1, s2)
+
+
+def test_slab_deck_study_identical_for_1_and_2_workers(tmp_path):
+    d = copy.deepcopy(REAL)
+    d["study"]["samples"] = 1
+    d["bridge"] = {"type": "slab", "length": 20.0, "width": 8.0, "thickness": 0.8,
+                   "mesh": [24, 8], "damping": 0.02}
+    d["grid"] = {"speeds": [15.0, 25.0], "descriptions": ["isotropic", "surface"],
+                 "backends": ["modal"]}
+    d["backend_options"] = {"modal": {"n_modes": 8}}
+    st = Study.from_dict(d)
+    r1 = run_study(st, tmp_path / "w1", workers=1, progress=False, figures=False)
+    r2 = run_study(st, tmp_path / "w2", workers=2, progress=False, figures=False)
+    assert r1.n_ok == r2.n_ok == 4
+    assert (tmp_path / "w1" / "metrics.csv").read_bytes() == \
+        (tmp_path / "w2" / "metrics.csv").read_bytes()

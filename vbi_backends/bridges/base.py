@@ -149,7 +149,13 @@ class Bridge:
             import scipy.linalg as sla
             lam, vec = sla.eigh(self.K.toarray(), self.M.toarray(), subset_by_index=[0, k - 1])
         else:
-            lam, vec = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=0.0, which="LM")
+            # Fixed pseudo-random start vector: ARPACK's own random start depends on the
+            # ARPACK calls made earlier in the process, so results (and the default time
+            # step derived from them) would change in the last bits with the task order of
+            # a study worker; studies must be bit-reproducible whatever the executor.
+            v0 = np.random.default_rng(20131201).standard_normal(n)
+            lam, vec = spla.eigsh(self.K.tocsc(), k=k, M=self.M.tocsc(), sigma=0.0, which="LM",
+                                  v0=v0)
             order = np.argsort(lam)
             lam, vec = lam[order], vec[:, order]
         lam = np.clip(lam, 0.0, None)
