@@ -296,3 +296,18 @@ def test_contact_mass_model_close_to_massless():
     late = a.t > 0.05
     diff = np.abs(b.contact_force[late] - a.contact_force[late])
     assert np.max(diff) < 0.02 * a.contact_force.max()
+
+
+@pytest.mark.slow
+def test_preset_girder_bridge_two_trucks_slow():
+    # the documented preset (4,168 DOFs) with two H20-44 side by side in two lanes:
+    # coupled-fem vs modal (all modes up to 150 Hz) within 2 % on the midspan deflection
+    from vbi_backends.bridges.presets import girder_bridge
+
+    br = girder_bridge()
+    passes = [VehiclePass(VEH, 20.0, lane_offset=1.8), VehiclePass(VEH, 20.0, lane_offset=-1.8)]
+    sc = Scenario(bridge=br, passes=passes, road=harmonic_road(0.003, 5.0, 60.0))
+    rf = simulate(sc, backend="coupled-fem")
+    rm = simulate(sc, backend="modal", f_max=150.0)
+    assert rm.displacement[:, 0].min() == pytest.approx(rf.displacement[:, 0].min(), rel=0.02)
+    assert rf.in_contact.all() and rf.contact_force.shape[1] == 8
