@@ -135,6 +135,9 @@ def test_store_refuses_a_different_study_unless_forced(tmp_path):
     with pytest.raises(StudyError, match="holds a different study"):
         run_study(other, out, workers=1, progress=False, figures=False)
     assert sorted(p.name for p in out.iterdir()) == before
+    with StudyStore(out, other, "any", force=True):
+        pass                                # discarding removes the old outputs at once
+    assert sorted(p.name for p in out.iterdir()) == ["study.sqlite"]      # fresh, empty
     r = run_study(other, out, workers=1, progress=False, force=True)
     assert r.n_skipped == 0 and r.n_ok == other.n_tasks
 

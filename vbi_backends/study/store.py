@@ -163,10 +163,16 @@ class StudyStore:
             p = Path(str(self.path) + suffix)
             if p.exists():
                 p.unlink()
-        hist = self.folder / "histories"
-        if hist.is_dir():
-            for f in hist.glob("*.npz"):
-                f.unlink()
+        # Also the old study's outputs, so that an interrupted new run leaves no stale table.
+        for name in ("metrics.csv", "summary.csv", "failures.csv", "report.md"):
+            p = self.folder / name
+            if p.exists():
+                p.unlink()
+        for sub, pattern in (("histories", "*.npz"), ("figures", "*.png")):
+            d = self.folder / sub
+            if d.is_dir():
+                for f in d.glob(pattern):
+                    f.unlink()
 
     def _tx(self) -> _Transaction:
         return _Transaction(self.conn)
