@@ -10,7 +10,7 @@ It measures, on a study of 40 tasks,
    ``E = T_bare / (2 T_2)``, ``T_bare`` a bare loop calling the task function in
    this process and ``T_2`` the wall time of :func:`run_study` with 2 workers
    (pool start, pickling, SQLite commits and output tables included);
-   for a CPU-bound synthetic task (~0.4 s per task) and for the real
+   for a CPU-bound synthetic task (~0.25 s per task) and for the real
    simulation (planar / vertical backends on a 25 m beam);
 2. the per-task overhead of the runner and of the store against the bare loop,
    with a task that does nothing (``(T_runner - T_bare) / n``), and the cost
@@ -112,21 +112,21 @@ def main() -> None:
     t0 = time.perf_counter()
     synthetic_task(probe, t, work=50)
     per50 = time.perf_counter() - t0
-    work = max(1, round(50 * 0.4 / per50))
+    work = max(1, round(50 * 0.25 / per50))
     cpu = study({"function": "vbi_backends.study.tasks:synthetic_task", "work": work})
-    t_bare = bare_loop(cpu, lambda s, k: synthetic_task(s, k, work=work))
-    t1 = runner(cpu, 1)
-    t2 = runner(cpu, 2)
-    lines.append(("CPU-bound synthetic task", cpu.n_tasks, t_bare, t1, t2, LAST_BUSY[0]))
+    t_bare = best(lambda: bare_loop(cpu, lambda s, k: synthetic_task(s, k, work=work)))
+    t1 = best(lambda: runner(cpu, 1))
+    t2, busy = min((runner(cpu, 2), LAST_BUSY[0]) for _ in range(2))
+    lines.append(("CPU-bound synthetic task (~0.25 s)", cpu.n_tasks, t_bare, t1, t2, busy))
     # 1b. The real simulation (warm: numba kernels compiled once in this process; the
     # forked workers inherit them).
     real = study(None)
     simulate_task(real, real.tasks()[0])
-    r_bare = bare_loop(real, simulate_task)
-    r1 = runner(real, 1)
-    r2 = runner(real, 2)
+    r_bare = best(lambda: bare_loop(real, simulate_task))
+    r1 = best(lambda: runner(real, 1))
+    r2, rbusy = min((runner(real, 2), LAST_BUSY[0]) for _ in range(2))
     lines.append(("real simulation (planar/vertical, 25 m beam)", real.n_tasks, r_bare, r1, r2,
-                  LAST_BUSY[0]))
+                  rbusy))
     # 2. Overhead per task: a task that does nothing.
     empty = study({"function": "vbi_backends.study.tasks:synthetic_task"}, samples=50)
     e_bare = best(lambda: bare_loop(empty, synthetic_task))
@@ -143,8 +143,8 @@ def main() -> None:
             f"{load1[0]:.1f} at end (shared machine). Date: "
             f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.", "",
             "Parallel efficiency `E = T_bare / (2 T_2)` on 2 local worker processes "
-            "(`T_2` includes the pool start, pickling, one SQLite commit per task and "
-            "the output tables):", "",
+            "(`T_2` includes the pool start, pickling and one SQLite commit per task; best "
+            "of 2 runs of each, to filter out the other jobs on this shared machine):", "",
             "| study | tasks | bare loop (s) | runner, 1 worker (s) | runner, 2 workers (s) "
             "| speed-up | efficiency | worker utilisation |", "|---|---|---|---|---|---|---|---|"]
     for name, n, tb, a, b, busy in lines:
