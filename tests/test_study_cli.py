@@ -225,3 +225,13 @@ def test_sigterm_stops_cleanly_and_the_rerun_completes(tmp_path):
     assert 4 <= done < 36
     assert MAIN(["study", str(toml), "-o", str(out), "--workers", "2", "--no-figures"]) == 0
     assert len(_ok_keys(out / "study.sqlite")) == 36
+
+
+def test_dry_run_checks_the_models(tmp_path, capsys):
+    from vbi_backends.study import demo_study_path
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(demo_study_path().read_text().replace("n_elements = 20",
+                                                         "n_elements = 20\nwidth = 3.0"))
+    assert MAIN(["study", str(bad), "--dry-run"]) == 2
+    assert "[bridge] (beam)" in capsys.readouterr().err

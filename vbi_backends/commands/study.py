@@ -97,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
         raise StudyError(f"--workers must be >= 1; got {args.workers}")
     out = Path(args.output) if args.output else Path(f"{study.name}-results")
     if args.dry_run:
+        from vbi_backends.study.runner import prepare_task
+
+        prepare_task(study)          # the models are checked too
         print(f"study {study.name!r}: {study.samples} samples x {len(study.speeds)} speeds x "
               f"{len(study.descriptions)} descriptions x {len(study.backends)} backends = "
               f"{study.n_tasks} tasks -> {out}")

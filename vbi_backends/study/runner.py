@@ -36,7 +36,8 @@ from typing import IO, Any
 from .definition import Study, StudyError, Task, load_study
 from .store import StudyStore, TaskOutcome
 
-__all__ = ["Progress", "StudyRun", "execute_task", "run_study", "task_identity"]
+__all__ = ["Progress", "StudyRun", "execute_task", "prepare_task", "run_study",
+           "task_identity"]
 
 TaskFn = Callable[[Study, Task], Any]
 
@@ -250,6 +251,30 @@ def _kill_pool(pool: Executor) -> None:
             pass
 
 
+def prepare_task(study: Study, task_fn: TaskFn | None = None) -> TaskFn:
+    """The task function of ``study`` (its ``[task]`` options bound), validated.
+
+    If the (unwrapped) function has a ``validate_study(study)`` attribute, it is
+    called here, in the parent, so that a study that cannot run is refused before
+    anything is written (the default simulation checks its models this way).
+
+    Raises
+    ------
+    StudyError
+    """
+    if task_fn is None:
+        task_fn = study.task_function()
+        if study.task_options:
+            task_fn = functools.partial(task_fn, **study.task_options)
+    base_fn: Any = task_fn
+    while isinstance(base_fn, functools.partial):
+        base_fn = base_fn.func
+    validate = getattr(base_fn, "validate_study", None)
+    if validate is not None:
+        validate(study)
+    return task_fn
+
+
 def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLike[str], *,
               executor: Executor | None = None, workers: int | None = None,
               task_fn: TaskFn | None = None, force: bool = False,
@@ -306,21 +331,12 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
     """
     if not isinstance(study, Study):
         study = load_study(study)
-    if task_fn is None:
-        task_fn = study.task_function()
-        if study.task_options:
-            task_fn = functools.partial(task_fn, **study.task_options)
+    task_fn = prepare_task(study, task_fn)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise StudyError(f"workers must be an integer >= 1; got {workers!r}")
     if max_in_flight is not None and (not isinstance(max_in_flight, int) or max_in_flight < 1):
         raise StudyError(f"max_in_flight must be an integer >= 1; got {max_in_flight!r}")
-    base_fn: Any = task_fn
-    while isinstance(base_fn, functools.partial):
-        base_fn = base_fn.func
-    validate = getattr(base_fn, "validate_study", None)
-    if validate is not None:
-        validate(study)
     t_start = time.perf_counter()
     folder = Path(out)
     tasks = study.tasks()
