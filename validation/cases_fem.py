@@ -149,18 +149,8 @@ def mesh_convergence(ctx: Context) -> Outcome:
                                                       zip(nel, eb))])
 
 
-def _opensees_slab_frequencies(br, k: int = 6) -> np.ndarray:
-    """The same slab in OpenSees: ShellMITC4 + ElasticMembranePlateSection, hard line supports.
-
-    In-plane DOFs (ux, uy) and drilling (rz) are fixed everywhere (a flat plate's bending
-    is uncoupled from its membrane), so the model is the Reissner-Mindlin plate; the
-    ShellMITC4 mass is lumped translational.
-    """
-    try:
-        import openseespy.opensees as ops
-    except Exception as exc:
-        raise NotRun(f"openseespy not importable ({type(exc).__name__}: {exc}); "
-                     "pip install openseespy (needs libblas3 liblapack3)") from None
+def build_opensees_slab(ops, br) -> None:
+    """Build ``br`` (a plate DeckBridge) in OpenSees: node ``1 + j nx + i``, ShellMITC4."""
     m = br.material
     xg, yg = br.x_nodes, br.y_nodes
     nxn = xg.size
@@ -182,6 +172,21 @@ def _opensees_slab_frequencies(br, k: int = 6) -> np.ndarray:
         for i in range(nxn):
             sup = 1 if i in ist else 0
             ops.fix(1 + j * nxn + i, 1, 1, sup, sup, 0, 1)
+
+
+def _opensees_slab_frequencies(br, k: int = 6) -> np.ndarray:
+    """The same slab in OpenSees: ShellMITC4 + ElasticMembranePlateSection, hard line supports.
+
+    In-plane DOFs (ux, uy) and drilling (rz) are fixed everywhere (a flat plate's bending
+    is uncoupled from its membrane), so the model is the Reissner-Mindlin plate; the
+    ShellMITC4 mass is lumped translational.
+    """
+    try:
+        import openseespy.opensees as ops
+    except Exception as exc:
+        raise NotRun(f"openseespy not importable ({type(exc).__name__}: {exc}); "
+                     "pip install openseespy (needs libblas3 liblapack3)") from None
+    build_opensees_slab(ops, br)
     lam = np.array(ops.eigen(k))
     ops.wipe()
     return np.sqrt(lam) / (2 * math.pi)

@@ -1,0 +1,76 @@
+"""The validation scripts run: a tiny subset of `validation/run_all.py`, in-process (< 60 s)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+H = pytest.importorskip("validation._harness")
+
+
+def test_not_run_is_reported_never_faked(tmp_path):
+    """A case whose dependency is missing is 'not run' with the reason; a crash is 'error'."""
+
+    def missing(ctx):
+        H.require("roadsurf.no_such_module_xyz")
+
+    def crashes(ctx):
+        raise RuntimeError("boom")
+
+    ctx = H.Context(quick=True, figures=tmp_path)
+    c1 = H.Case("x", "g", "t", "c", "r", missing)
+    c2 = H.Case("y", "g", "t", "c", "r", crashes)
+    r1, r2 = H.run_case(c1, ctx), H.run_case(c2, ctx)
+    assert r1.status == "not run" and "no_such_module_xyz" in r1.reason
+    assert r2.status == "error" and "boom" in r2.reason
+
+
+def test_outcome_verdict_follows_error_and_tolerance(tmp_path):
+    ctx = H.Context(quick=True, figures=tmp_path)
+    ok = H.Case("a", "g", "t", "c", "r", lambda c: H.Outcome(0.5, 1.0, "e", "s"))
+    bad = H.Case("b", "g", "t", "c", "r", lambda c: H.Outcome(2.0, 1.0, "e", "s"))
+    nan = H.Case("n", "g", "t", "c", "r", lambda c: H.Outcome(float("nan"), 1.0, "e", "s"))
+    assert H.run_case(ok, ctx).status == "pass"
+    assert H.run_case(bad, ctx).status == "fail"
+    assert H.run_case(nan, ctx).status == "fail"  # a NaN error never passes
+
+
+def test_run_all_subset_writes_report(tmp_path):
+    """run_all on fast cases (ISO classification, coherence fits, Fryba, plate) passes them
+    and writes REPORT.md with the summary and one figure per case."""
+    from validation import run_all
+
+    ids = ["iso8608-classify", "coherence-fits", "moving-force-fryba"]
+    assert run_all.main(["--quick", "--out", str(tmp_path), "--cases", *ids, "--no-study",
+                         "--no-performance"]) == 0
+    text = (tmp_path / "REPORT.md").read_text()
+    assert "## Summary" in text and "Total runtime" in text
+    for cid in ids:
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"| [{cid}]"))
+        assert "PASS" in line, line
+    assert len(list((tmp_path / "figures").glob("*.png"))) == len(ids)
+
+
+def test_modal_reference_matches_fryba():
+    """The independent reference itself: a light mass on a very stiff spring is nearly a
+    moving force (its weight), so the modal solution must reproduce Fryba's series."""
+    import numpy as np
+
+    from validation._reference import BeamData, fryba_moving_force, modal_reference
+
+    bm = BeamData(25.0, 4.865e10, 18358.0)
+    v, P = 20.0, 1.0e4
+    m = P / 9.81  # the mass's weight is the force (1.02 t)
+    ref = modal_reference(bm, [m], [], [], 1.0e10, 0.0, v, bm.L / v, n_modes=20,
+                          max_step=1e-4, rtol=1e-9)
+    t = np.linspace(0.0, bm.L / v, 200)
+    u = ref.deflection(t, bm.L / 2)
+    uf = fryba_moving_force(bm, P, v, bm.L / 2, t, n_modes=20)
+    # the mass (on a 1e10 N/m spring: 500 Hz, far above the bridge) follows the deck, so
+    # its inertia adds a relative effect ~ m / (m_beam L) = 1.02e3 / 4.6e5 ~ 2e-3
+    assert np.max(np.abs(u - uf)) / np.max(np.abs(uf)) < 5e-3

@@ -1,0 +1,393 @@
+"""The seed paper's study reproduced through the study runner (``vbi_backends.study``).
+
+Two preset bridges (:func:`vbi_backends.bridges.presets.girder_bridge`, a simply
+supported 25 m four-girder bridge, and
+:func:`~vbi_backends.bridges.presets.continuous_slab`, a 15 + 20 + 15 m slab), the
+H20-44 truck, speeds 10-35 m/s, ISO 8608 classes A-C, the four road descriptions
+(identical, independent, isotropic coherent closed form, full 2D surface) on
+``coupled-fem`` and the same roads on ``modal``, ``planar`` and ``vertical``.
+
+Each (bridge, class) pair is one :class:`vbi_backends.study.Study`, run by
+:func:`vbi_backends.study.run_study` on any ``concurrent.futures.Executor`` (a
+local pool, or a Dask client's executor). The task function :func:`paper_task`
+is the runner's default simulation task with two additions: the bridge is a
+preset deck (the ``[bridge]`` table names it), and the body ROLL and PITCH
+acceleration RMS are recorded next to the runner's metrics. The study files are
+written as TOML next to the results, so ``vbi study <file>`` (with this
+repository on ``PYTHONPATH``) reruns them, e.g. on a cluster.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._harness import NotRun, fmt, md_table, require
+
+DESCRIPTIONS = ("identical", "independent", "isotropic", "surface")
+BACKENDS = ("coupled-fem", "modal", "planar", "vertical")
+BRIDGES = {"girder_bridge": "simply supported 25 m, 4 AASHTO IV girders",
+           "continuous_slab": "3-span continuous slab 15 + 20 + 15 m"}
+REFERENCE = "surface"   # the complete surface description: paired differences against it
+
+
+@functools.lru_cache(maxsize=4)
+def _preset(name: str) -> Any:
+    presets = require("vbi_backends.bridges.presets")
+    return getattr(presets, name)()
+
+
+def _dof_rms(res: Any, dof: str) -> float:
+    """RMS of a vehicle DOF's acceleration while the vehicle is on the deck (NaN if absent)."""
+    name = f"0:{dof}"
+    if name not in res.vehicle_dofs:
+        return math.nan
+    j = res.vehicle_dofs.index(name)
+    sel = np.any(res.on_deck, axis=1)
+    a = res.vehicle_acceleration[sel, j]
+    return float(np.sqrt(np.mean(a**2))) if a.size else math.nan
+
+
+def paper_task(study: Any, task: Any) -> dict[str, float]:
+    """Study task: the runner's simulation task on a preset deck, plus roll/pitch RMS.
+
+    ``study.bridge`` is ``{"type": "preset", "name": <preset function>}``.
+    """
+    import vbi_backends as vbi
+    from vbi_backends.backends.base import UnknownOptionWarning
+    from vbi_backends.study import simulation as sim
+
+    bridge = _preset(study.bridge["name"])
+    vehicle, lane = sim.build_vehicle(study)
+    road = sim.road_for(study, task, bridge, vehicle, lane)
+    sc = vbi.Scenario(bridge=bridge, vehicle=vehicle, speed=task.speed, lane_offset=lane,
+                      road=road, bumps=[vbi.Bump(**b) for b in study.bumps],
+                      approach=float(study.road.get("approach", sim.DEFAULT_APPROACH)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UnknownOptionWarning)
+        res = vbi.simulate(sc, backend=task.backend,
+                           **study.backend_options.get(task.backend, {}))
+    out = sim.metrics_of(study, res)
+    out["body_roll_acc_rms"] = _dof_rms(res, "body.roll")
+    out["body_pitch_acc_rms"] = _dof_rms(res, "body.pitch")
+    return out
+
+
+def study_dict(bridge: str, road_class: str, samples: int, speeds: list[float],
+               seed: int = 20130801) -> dict[str, Any]:
+    """The study definition (the same tables as a ``vbi study`` TOML file)."""
+    return {
+        "study": {"name": f"paper-{bridge}-{road_class}", "seed": seed, "samples": samples,
+                  "title": f"Seed paper study: {BRIDGES[bridge]}, ISO class {road_class}, "
+                           "H20-44"},
+        "grid": {"speeds": speeds, "descriptions": list(DESCRIPTIONS),
+                 "backends": list(BACKENDS)},
+        "road": {"class": road_class, "dx": 0.05, "approach": 30.0},
+        "bridge": {"type": "preset", "name": bridge},
+        "vehicle": {"type": "h20_44", "lane_offset": 0.0},
+        "outputs": {"quantities": ["daf_deflection", "daf_moment", "max_contact_force", "dlc",
+                                   "liftoff_count", "body_acc_rms", "body_acc_rms_wk"]},
+        "summary": {"reference": REFERENCE, "confidence": 0.95},
+        "task": {"function": "validation.paper_study:paper_task"},
+    }
+
+
+def _toml(d: dict[str, Any]) -> str:
+    lines = []
+    for sec, tab in d.items():
+        lines.append(f"[{sec}]")
+        for k, v in tab.items():
+            lines.append(f"{k} = {json.dumps(v)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def run(out: Path, figures: Path, *, quick: bool, workers: int | None = None,
+        executor: Any = None, dpi: int = 80) -> dict[str, Any]:
+    """Run the study (every bridge and class) and return the report pieces.
+
+    Returns a dict with ``markdown`` (the report section), ``figures`` and ``runtime``.
+    """
+    st = require("vbi_backends.study")
+    be = require("vbi_backends.backends")
+    missing = [b for b in BACKENDS if b not in be.backends()]
+    if missing:
+        raise NotRun(f"backends not registered: {', '.join(missing)}")
+    require("roadsurf", "tracks")
+    classes = ["C"] if quick else ["A", "B", "C"]
+    samples = 3 if quick else 30
+    speeds = [10.0, 22.5, 35.0] if quick else [10.0, 15.0, 20.0, 25.0, 30.0, 35.0]
+    results: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    timings: dict[tuple[str, str], float] = {}
+    task_seconds: dict[str, list[float]] = {b: [] for b in BACKENDS}
+    for bridge in BRIDGES:
+        for cl in classes:
+            d = study_dict(bridge, cl, samples, speeds)
+            study = st.Study.from_dict(d, source="validation/paper_study.py")
+            folder = out / "study-runs" / study.name
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / "study.toml").write_text(_toml(d))
+            t0 = time.perf_counter()
+            runres = st.run_study(study, folder, workers=workers, executor=executor,
+                                  write_outputs=False, progress=False)
+            timings[(bridge, cl)] = time.perf_counter() - t0
+            store = st.StudyStore(folder, study, st.runner.task_identity(paper_task))
+            try:
+                rows = store.rows(study.tasks())
+                for k, el in store.conn.execute("SELECT key, elapsed FROM tasks"):
+                    task_seconds[k.split("|")[3]].append(float(el))
+            finally:
+                store.close()
+            if runres.n_failed_total:
+                bad = [r for r in rows if r["status"] != "ok"][:3]
+                raise RuntimeError(f"{runres.n_failed_total} study tasks failed, e.g. "
+                                   + "; ".join(str(r["error"]).splitlines()[0] for r in bad))
+            results[(bridge, cl)] = rows
+    figs = _figures(results, speeds, figures, dpi)
+    md = _markdown(results, speeds, classes, samples, timings, task_seconds, figs)
+    return {"markdown": md, "figures": figs, "runtime": sum(timings.values()),
+            "timings": timings, "task_seconds": task_seconds, "results": results,
+            "speeds": speeds, "samples": samples, "classes": classes}
+
+
+# ---------------------------------------------------------------------------------------
+def _vals(rows, metric, **where) -> np.ndarray:
+    """Metric values of the rows matching ``where``, ordered by sample."""
+    sel = [r for r in rows if all(r[k] == v for k, v in where.items())]
+    sel.sort(key=lambda r: r["sample"])
+    return np.array([r["metrics"].get(metric, math.nan) for r in sel], dtype=float)
+
+
+def _paired(rows, metric, speed, desc, ref, backend="coupled-fem"):
+    from vbi_backends.study import paired_difference
+
+    x = _vals(rows, metric, speed=speed, description=desc, backend=backend)
+    y = _vals(rows, metric, speed=speed, description=ref, backend=backend)
+    return paired_difference(x, y, 0.95)
+
+
+def _band(ax, speeds, rows, metric, label, color, **where):
+    arr = np.array([_vals(rows, metric, speed=s, **where) for s in speeds])
+    if arr.size == 0 or np.all(np.isnan(arr)):
+        return
+    p5, p50, p95 = (np.nanpercentile(arr, q, axis=1) for q in (5, 50, 95))
+    ax.plot(speeds, p50, "o-", ms=3, color=color, label=label)
+    ax.fill_between(speeds, p5, p95, color=color, alpha=0.15)
+
+
+def _figures(results, speeds, figures: Path, dpi: int) -> list[str]:
+    import matplotlib.pyplot as plt
+
+    figures.mkdir(parents=True, exist_ok=True)
+    names = []
+    for (bridge, cl), rows in results.items():
+        fig, ax = plt.subplots(2, 3, figsize=(12, 6.2))
+        panels = [("daf_deflection", "DAF midspan deflection"), ("daf_moment", "DAF midspan "
+                  "moment"), ("max_contact_force", "max contact force, N"),
+                  ("body_acc_rms", "body bounce acc. RMS, m/s^2"),
+                  ("body_roll_acc_rms", "body roll acc. RMS, rad/s^2"), ("dlc", "DLC")]
+        for a, (m, lab) in zip(ax.ravel(), panels):
+            for i, desc in enumerate(DESCRIPTIONS):
+                _band(a, speeds, rows, m, desc, f"C{i}", description=desc,
+                      backend="coupled-fem")
+            a.set_title(lab, fontsize=9)
+            a.set_xlabel("speed, m/s", fontsize=8)
+        ax[0, 0].legend(fontsize=7)
+        fig.suptitle(f"{BRIDGES[bridge]}, class {cl}, coupled-fem: median and 5-95 % band "
+                     "per road description", fontsize=10)
+        fig.tight_layout()
+        fname = f"study_{bridge}_{cl}_descriptions.png"
+        fig.savefig(figures / fname, dpi=dpi)
+        plt.close(fig)
+        names.append(fname)
+        fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+        for a, m, lab in zip(ax, ("daf_deflection", "daf_moment", "body_acc_rms"),
+                             ("DAF deflection", "DAF moment", "body bounce acc. RMS")):
+            for i, b in enumerate(BACKENDS):
+                _band(a, speeds, rows, m, b, f"C{i}", description=REFERENCE, backend=b)
+            a.set_title(lab, fontsize=9)
+            a.set_xlabel("speed, m/s", fontsize=8)
+        ax[0].legend(fontsize=7)
+        fig.suptitle(f"{BRIDGES[bridge]}, class {cl}: backends on the same 2D-surface roads",
+                     fontsize=10)
+        fig.tight_layout()
+        fname = f"study_{bridge}_{cl}_backends.png"
+        fig.savefig(figures / fname, dpi=dpi)
+        plt.close(fig)
+        names.append(fname)
+        fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+        for a, m in zip(ax, ("daf_deflection", "body_acc_rms", "body_roll_acc_rms")):
+            for i, desc in enumerate(d for d in DESCRIPTIONS if d != REFERENCE):
+                pd = [_paired(rows, m, s, desc, REFERENCE) for s in speeds]
+                off = (i - 1) * 0.6
+                a.errorbar(np.array(speeds) + off, [p.mean for p in pd],
+                           yerr=[[p.mean - p.low for p in pd], [p.high - p.mean for p in pd]],
+                           fmt="o", ms=3, capsize=2, color=f"C{i}", label=f"{desc} - surface")
+            a.axhline(0, color="k", lw=0.7)
+            a.set_title(f"paired difference: {m}", fontsize=9)
+            a.set_xlabel("speed, m/s", fontsize=8)
+        ax[0].legend(fontsize=7)
+        fig.suptitle(f"{BRIDGES[bridge]}, class {cl}, coupled-fem: mean paired difference "
+                     "vs the full 2D surface, 95 % CI", fontsize=10)
+        fig.tight_layout()
+        fname = f"study_{bridge}_{cl}_paired.png"
+        fig.savefig(figures / fname, dpi=dpi)
+        plt.close(fig)
+        names.append(fname)
+    return names
+
+
+def _markdown(results, speeds, classes, samples, timings, task_seconds, figs) -> str:
+    out = []
+    for (bridge, cl), rows in results.items():
+        out.append(f"#### {BRIDGES[bridge]}, ISO class {cl}\n")
+        for f in figs:
+            if f.startswith(f"study_{bridge}_{cl}_"):
+                out.append(f"![{f}](figures/{f})\n")
+        # DAF table per description (coupled-fem)
+        hdr = ["speed (m/s)"] + [f"DAF defl. {d}" for d in DESCRIPTIONS] + \
+              [f"DAF mom. {d}" for d in DESCRIPTIONS]
+        body = []
+        for s in speeds:
+            r = [s]
+            for m in ("daf_deflection", "daf_moment"):
+                for d in DESCRIPTIONS:
+                    v = _vals(rows, m, speed=s, description=d, backend="coupled-fem")
+                    r.append(f"{np.nanmean(v):.3f} [{np.nanpercentile(v, 5):.3f}, "
+                             f"{np.nanpercentile(v, 95):.3f}]")
+            body.append(r)
+        out.append("coupled-fem, mean [5 %, 95 %] over the samples:\n")
+        out.append(md_table(hdr, body) + "\n")
+        hdr = ["speed", "metric"] + [f"{d} - surface: mean [95 % CI]"
+                                     for d in DESCRIPTIONS if d != REFERENCE]
+        body = []
+        for s in speeds:
+            for m in ("daf_deflection", "daf_moment", "body_acc_rms", "body_roll_acc_rms",
+                      "max_contact_force", "dlc"):
+                r = [s, m]
+                for d in DESCRIPTIONS:
+                    if d == REFERENCE:
+                        continue
+                    p = _paired(rows, m, s, d, REFERENCE)
+                    r.append(f"{fmt(p.mean)} [{fmt(p.low)}, {fmt(p.high)}]")
+                body.append(r)
+        out.append("Paired differences against the full 2D surface (coupled-fem, same "
+                   "random surface per sample):\n")
+        out.append(md_table(hdr, body) + "\n")
+        hdr = ["speed", "metric"] + [f"{b} - coupled-fem" for b in BACKENDS[1:]]
+        body = []
+        from vbi_backends.study import paired_difference
+        for s in speeds:
+            for m in ("daf_deflection", "daf_moment", "body_acc_rms"):
+                r = [s, m]
+                y = _vals(rows, m, speed=s, description=REFERENCE, backend="coupled-fem")
+                for b in BACKENDS[1:]:
+                    p = paired_difference(_vals(rows, m, speed=s, description=REFERENCE,
+                                                backend=b), y, 0.95)
+                    r.append(f"{fmt(p.mean)} [{fmt(p.low)}, {fmt(p.high)}]")
+                body.append(r)
+        out.append("Backends against coupled-fem on the same 2D-surface roads "
+                   "(mean paired difference [95 % CI]):\n")
+        out.append(md_table(hdr, body) + "\n")
+        lift = sum(r["metrics"].get("liftoff_count", 0) for r in rows)
+        out.append(f"Lift-off events over all {len(rows)} crossings of this study: "
+                   f"{lift:g}.\n")
+    tt = [[b, len(v), float(np.mean(v)) if v else math.nan, float(np.sum(v)) if v else 0.0]
+          for b, v in task_seconds.items()]
+    out.append("Task cost (worker seconds, measured by the store):\n")
+    out.append(md_table(["backend", "tasks", "mean s / task", "total s"], tt) + "\n")
+    out.append("Wall-clock per study: " + ", ".join(
+        f"{b} class {c}: {t:.0f} s" for (b, c), t in timings.items()) + "\n")
+    return "\n".join(out)
+
+
+def bridges_table() -> str:
+    """Properties and first natural frequencies of the two preset decks (measured here)."""
+    rows = []
+    for name, desc in BRIDGES.items():
+        br = _preset(name)
+        f = br.eigen(6)[0]
+        m = br.material
+        eq = br.equivalent_beam()
+        fe = eq.eigen(3)[0]
+        rows.append([name, desc, br.n_dof, f"{br.length:g} x {br.y_max - br.y_min:g}",
+                     m.get("thickness", "-"), ", ".join(f"{v:.2f}" for v in f),
+                     ", ".join(f"{v:.2f}" for v in fe)])
+    veh = require("vbi_backends.vehicles").h20_44()
+    fv = ", ".join(f"{v:.2f}" for v in veh.eigenfrequencies())
+    return (md_table(["preset", "description", "DOFs", "deck (m)", "slab thickness (m)",
+                      "first 6 frequencies, 3D deck (Hz)",
+                      "first 3, equivalent beam (Hz, planar/vertical)"], rows)
+            + f"\n\nH20-44 truck (seed Table 1, 7 DOF, {veh.mass:g} kg): natural frequencies "
+            f"{fv} Hz.\n")
+
+
+def liftoff_demo(figures: Path, dpi: int = 80) -> dict[str, Any]:
+    """H20-44 over a 40 mm x 1 m plank at the girder bridge's midspan, every backend."""
+    import matplotlib.pyplot as plt
+
+    import vbi_backends as vbi
+
+    be = require("vbi_backends.backends")
+    br = _preset("girder_bridge")
+    veh = vbi.vehicles.h20_44()
+    approach, v = 30.0, 20.0
+    bump = vbi.Bump(x=approach + br.length / 2, height=0.04, length=1.0, shape="rectangular")
+    rows, res = [], {}
+    for name in BACKENDS:
+        if name not in be.backends():
+            rows.append([name, "not run (backend not registered)", "-", "-", "-"])
+            continue
+        sc = vbi.Scenario(bridge=br, vehicle=veh, speed=v, approach=approach, bumps=[bump])
+        sc0 = vbi.Scenario(bridge=br, vehicle=veh, speed=v, approach=approach)
+        r = vbi.simulate(sc, backend=name)
+        r0 = vbi.simulate(sc0, backend=name)
+        lo = r.liftoff()
+        res[name] = r
+        rows.append([name, ", ".join(str(int(c)) for c in lo.count),
+                     ", ".join(f"{1e3 * d:.1f}" for d in lo.duration),
+                     f"{r.daf():.3f} (smooth {r0.daf():.3f})",
+                     f"{np.max(r.contact_force) / 1e3:.1f}"])
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.3))
+    for i, (name, r) in enumerate(res.items()):
+        on = (r.t * v + veh.length > bump.x - 8) & (r.t * v < bump.x + 8)
+        lab = r.static_wheel_load
+        k = 0  # front (left) wheel / front axle
+        ax[0].plot(r.t[on], r.contact_force[on, k] / lab[k], lw=2 - 0.3 * i, label=name)
+        ax[1].plot(r.t, 1e3 * r.displacement[:, 0], lw=2 - 0.3 * i, label=name)
+        if name == "coupled-fem":
+            for a, b in r.liftoff().intervals[0]:
+                ax[0].axvspan(a, b, color="0.85")
+    ax[0].set_xlabel("t, s")
+    ax[0].set_ylabel("front wheel force / static load")
+    ax[0].set_title("grey: coupled-fem front-left wheel airborne", fontsize=8)
+    ax[0].legend(fontsize=7)
+    ax[1].set_xlabel("t, s")
+    ax[1].set_ylabel("midspan displacement, mm")
+    fig.suptitle("H20-44 at 20 m/s over a 40 mm x 1 m plank at midspan, girder bridge, smooth "
+                 "road", fontsize=9)
+    fig.tight_layout()
+    figures.mkdir(parents=True, exist_ok=True)
+    fname = "study_liftoff_bump.png"
+    fig.savefig(figures / fname, dpi=dpi)
+    plt.close(fig)
+    table = md_table(["backend", "lift-off events per wheel", "airborne time per wheel (ms)",
+                      "DAF deflection", "max contact force (kN)"], rows)
+    if "coupled-fem" in res:
+        lo = res["coupled-fem"].liftoff()
+        statement = (f"*Supported:* coupled-fem shows {lo.total} lift-off event(s) "
+                     f"(airborne {', '.join(f'{1e3 * d:.1f}' for d in lo.duration)} ms per "
+                     "wheel) and the contact force returns to the static load after landing; "
+                     "the unilateral contact itself is verified against an independent "
+                     "solution in the liftoff-bump case." if lo.total else
+                     "*Not shown:* no lift-off occurred with this bump.")
+    else:
+        statement = "*Not run:* coupled-fem not available."
+    return {"figure": fname, "table": table, "statement": statement}

@@ -1,0 +1,134 @@
+"""Run the whole validation and write ``REPORT.md`` with its figures.
+
+Usage::
+
+    python validation/run_all.py [--quick] [--out validation] [--workers N]
+                                 [--scheduler tcp://HOST:PORT] [--cases ID ...]
+                                 [--no-study] [--no-performance]
+
+``--quick`` uses few samples and coarse meshes (under 10 minutes on 2 cores); the
+full mode runs the study with 30 samples, 6 speeds and classes A-C (hours on 2
+cores: run it on a cluster with ``--scheduler``). The report states the runtime.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import traceback
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from validation import _harness as H
+from validation import cases_coherence, cases_fem, cases_roads, cases_vbi  # noqa: F401
+from validation import report as R
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry point; returns the exit status (0 = report written)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="few samples, coarse meshes")
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parent),
+                    help="output folder for REPORT.md and figures/ (default: validation/)")
+    ap.add_argument("--workers", type=int, default=None, help="study worker processes")
+    ap.add_argument("--scheduler", default=None, help="Dask scheduler address for the study")
+    ap.add_argument("--cases", nargs="*", default=None, help="run only these case ids")
+    ap.add_argument("--no-study", action="store_true", help="skip the seed paper's study")
+    ap.add_argument("--no-performance", action="store_true", help="skip the performance table")
+    args = ap.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        ap.error(f"--workers must be >= 1; got {args.workers}")
+    out = Path(args.out)
+    figures = out / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    ctx = H.Context(quick=args.quick, figures=figures)
+    cases = [c for c in H.CASES if args.cases is None or c.id in args.cases]
+    results = []
+    for c in cases:
+        print(f"[validation] {c.id} ...", end="", flush=True)
+        r = H.run_case(c, ctx)
+        print(f" {r.status} ({r.seconds:.1f} s)", flush=True)
+        results.append(r)
+    parts_study = ["## The seed paper's study\n"]
+    if args.no_study:
+        parts_study.append("Not run (`--no-study`).\n")
+    else:
+        parts_study += _study(args, out, figures)
+    parts_perf = ["## Performance\n"]
+    if args.no_performance:
+        parts_perf.append("Not run (`--no-performance`).\n")
+    else:
+        print("[validation] performance ...", flush=True)
+        try:
+            from validation import performance
+
+            parts_perf.append(performance.run(args.quick)["markdown"])
+        except Exception as exc:
+            parts_perf.append(f"**ERROR:** {type(exc).__name__}: {exc}\n\n```\n"
+                              f"{traceback.format_exc(limit=-3)}```\n")
+    runtime = time.perf_counter() - t0
+    R.write(out / "REPORT.md", [R.header(args.quick, runtime), R.summary(results),
+                                R.case_sections(results), *parts_study, *parts_perf])
+    print(f"[validation] wrote {out / 'REPORT.md'} in {runtime:.0f} s")
+    return 0
+
+
+def _study(args: argparse.Namespace, out: Path, figures: Path) -> list[str]:
+    from validation import paper_study as P
+
+    parts: list[str] = []
+    executor, client = None, None
+    try:
+        parts.append("### Setup\n")
+        parts.append(P.bridges_table())
+        if args.scheduler:
+            from distributed import Client
+
+            client = Client(args.scheduler)
+            executor = client.get_executor()
+        print("[validation] study ...", flush=True)
+        st = P.run(out, figures, quick=args.quick, workers=args.workers, executor=executor)
+        parts.append(
+            f"H20-44 at lane offset 0 (wheel tracks at y = +-0.915 m), ISO 8608 class(es) "
+            f"{', '.join(st['classes'])}, speeds {', '.join(f'{s:g}' for s in st['speeds'])} "
+            f"m/s, descriptions {', '.join(P.DESCRIPTIONS)}, backends "
+            f"{', '.join(P.BACKENDS)}, {st['samples']} samples per cell, study seed 20130801; "
+            f"run through `vbi_backends.study.run_study` "
+            f"({'Dask scheduler ' + args.scheduler if args.scheduler else 'local process pool'}"
+            f"); study files in `{out.name}/study-runs/*/study.toml` (not committed). "
+            f"Study runtime **{st['runtime']:.0f} s**.\n")
+        secs = st["task_seconds"]
+        mean = {b: (sum(v) / len(v) if v else 0.0) for b, v in secs.items()}
+        n_cells_full = 2 * 3 * 6 * 4 * 30
+        proj = sum(mean.values()) * n_cells_full / 4
+        if args.quick:
+            parts.append(f"Full mode (2 bridges x 3 classes x 6 speeds x 4 descriptions x 4 "
+                         f"backends x 30 samples) projected from the measured mean task "
+                         f"times: {proj / 3600:.1f} core-hours, ~{proj / 7200:.1f} h on 2 "
+                         f"cores.\n")
+        parts.append("### Results\n")
+        parts.append(st["markdown"])
+        print("[validation] lift-off demonstration ...", flush=True)
+        lo = P.liftoff_demo(figures)
+        st["liftoff"] = lo
+        parts.append("### Lift-off demonstration: a bump on the deck\n")
+        parts.append(f"![liftoff](figures/{lo['figure']})\n")
+        parts.append(lo["table"] + "\n")
+        parts.append(R.study_conclusions(st))
+    except H.NotRun as exc:
+        parts.append(f"**Not run:** {exc}\n")
+    except Exception as exc:
+        parts.append(f"**ERROR:** {type(exc).__name__}: {exc}\n\n```\n"
+                     f"{traceback.format_exc(limit=-4)}```\n")
+    finally:
+        if client is not None:
+            client.close()
+    return parts
+
+
+if __name__ == "__main__":
+    sys.exit(main())
