@@ -80,6 +80,26 @@ def runner(st: Study, workers: int, **kw) -> float:
     return el
 
 
+def _half(args: tuple) -> None:
+    st, part, work = args
+    for t in st.tasks()[part::2]:
+        synthetic_task(st, t, work=work)
+
+
+def raw_two_processes(st: Study, work: int) -> float:
+    """Wall time of the bare loop split over two plain processes (no runner, no store):
+    the speed-up the machine itself offers right now."""
+    import multiprocessing as mp
+
+    t0 = time.perf_counter()
+    procs = [mp.Process(target=_half, args=((st, i, work),)) for i in range(2)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join()
+    return time.perf_counter() - t0
+
+
 def best(f, repeat: int = 2) -> float:
     return min(f() for _ in range(repeat))
 
@@ -117,6 +137,7 @@ def main() -> None:
     t_bare = best(lambda: bare_loop(cpu, lambda s, k: synthetic_task(s, k, work=work)))
     t1 = best(lambda: runner(cpu, 1))
     t2, busy = min((runner(cpu, 2), LAST_BUSY[0]) for _ in range(2))
+    t_raw = best(lambda: raw_two_processes(cpu, work))
     lines.append(("CPU-bound synthetic task (~0.25 s)", cpu.n_tasks, t_bare, t1, t2, busy))
     # 1b. The real simulation (warm: numba kernels compiled once in this process; the
     # forked workers inherit them).
@@ -154,7 +175,11 @@ def main() -> None:
              "workers) / (2 T_2): the fraction of the two workers' time spent in tasks, i.e. "
              "the efficiency the runner allows; unlike the efficiency it does not drop when "
              "other jobs compete for the cores (the efficiency needs an otherwise idle "
-             "2-core machine)."]
+             "2-core machine).", "",
+             f"What the machine offered during this run: the same CPU-bound bare loop split "
+             f"over two plain processes (no runner, no store) took {t_raw:.2f} s, a raw "
+             f"speed-up of {t_bare / t_raw:.2f} (2.00 on an idle machine); the runner's "
+             f"speed-up relative to it is {(t_bare / lines[0][4]) / (t_bare / t_raw):.0%}."]
     text += ["", f"Per-task overhead against a bare loop, with a task that does nothing "
              f"({n_e} tasks, best of 2):", "",
              "| what | per task (ms) |", "|---|---|",
