@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..cli import atomic_paths, check_output_path
 from ..coherence import coherence_models, fit_coherence
-from .profile import spectrum_from_args
+from ._common import add_spectrum_arguments, spectrum_from_args
 
 NAME = "fit-coherence"
 HELP = """Fit a closed-form coherence model gamma(2 pi n b) by least squares.
@@ -37,15 +37,7 @@ def _floats(text: str) -> list[float]:
 
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``fit-coherence`` options."""
-    g = parser.add_argument_group("spectrum (semi-analytical fit)")
-    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
-                   help="ISO 8608 class (default C unless --gd0 is given)")
-    g.add_argument("--gd0", type=float, default=None, help="Gd(n0) in m^3 instead of a class")
-    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
-    g.add_argument("--n-min", type=float, default=0.011,
-                   help="lowest spatial frequency, cycles/m (default 0.011)")
-    g.add_argument("--n-max", type=float, default=2.83,
-                   help="highest spatial frequency, cycles/m (default 2.83)")
+    add_spectrum_arguments(parser, "spectrum (semi-analytical fit)")
     f = parser.add_argument_group("fit")
     f.add_argument("--b", type=_floats, required=False, default=None,
                    help="separation(s) in m, comma separated (required; one value with "

@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..cli import atomic_paths, check_output_path
+from ..cli import atomic_paths
 from ..io import FORMATS
 from ..profiles import AMPLITUDES, METHODS, Profile, profile
-from ..psd import ISO8608, ISO_BAND, RoadPSD
+from ..psd import ISO8608
+from ._common import add_spectrum_arguments, check_outputs, spectrum_from_args
 
 NAME = "profile"
 HELP = """Generate a random road profile from an ISO 8608 spectrum.
@@ -25,16 +26,7 @@ example:
 
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``profile`` options."""
-    g = parser.add_argument_group("spectrum")
-    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
-                   help="ISO 8608 class (default C unless --gd0 is given)")
-    g.add_argument("--gd0", type=float, default=None,
-                   help="Gd(n0) in m^3 instead of a class (n0 = 0.1 cycles/m)")
-    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
-    g.add_argument("--n-min", type=float, default=ISO_BAND[0],
-                   help=f"lowest spatial frequency, cycles/m (default {ISO_BAND[0]})")
-    g.add_argument("--n-max", type=float, default=ISO_BAND[1],
-                   help=f"highest spatial frequency, cycles/m (default {ISO_BAND[1]})")
+    add_spectrum_arguments(parser)
     s = parser.add_argument_group("sampling")
     s.add_argument("--length", type=float, default=200.0, help="length in m (default 200)")
     s.add_argument("--dx", type=float, default=0.05,
@@ -55,29 +47,6 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help="figure file (.png, .pdf, .svg, ...)")
 
 
-def spectrum_from_args(args: argparse.Namespace) -> RoadPSD:
-    """The ISO 8608 spectrum described by ``--class``/``--gd0``/``--w``/``--n-min``/``--n-max``."""
-    if args.road_class is not None and args.gd0 is not None:
-        raise ValueError(f"give only one of --class or --gd0; got --class {args.road_class} "
-                         f"and --gd0 {args.gd0}")
-    if args.gd0 is not None:
-        return ISO8608(gd0=args.gd0, w=args.w, n_min=args.n_min, n_max=args.n_max)
-    return ISO8608(args.road_class or "C", w=args.w, n_min=args.n_min, n_max=args.n_max)
-
-
-def check_outputs(output: Path | None, plot: Path | None) -> None:
-    """Validate output paths before any work (folders writable, known data suffix)."""
-    if output is not None:
-        check_output_path(output, "-o/--output")
-        if output.suffix.lower() not in FORMATS:
-            raise ValueError(f"-o/--output must end with one of {', '.join(FORMATS)}; "
-                             f"got {str(output)!r}")
-    if plot is not None:
-        check_output_path(plot, "--plot")
-        if not plot.suffix:
-            raise ValueError(f"--plot needs a file suffix such as .png or .pdf; got {str(plot)!r}")
-    if output is not None and plot is not None and output.resolve() == plot.resolve():
-        raise ValueError(f"-o/--output and --plot must be different files; both are {output}")
 
 
 def summary(p: Profile) -> str:
@@ -104,7 +73,7 @@ def summary(p: Profile) -> str:
 def run(args: argparse.Namespace) -> int:
     """Generate, summarise, write."""
     psd = spectrum_from_args(args)
-    check_outputs(args.output, args.plot)
+    check_outputs(args.output, args.plot, FORMATS)
     p = profile(psd, args.length, args.dx, seed=args.seed, method=args.method,
                 amplitudes=args.amplitudes, n_harmonics=args.harmonics)
     text = summary(p)

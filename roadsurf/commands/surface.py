@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cli import atomic_paths, check_output_path
+from ..cli import atomic_paths
 from ..io import CRG_FORMATS, SURFACE_FORMATS
 from ..isotropic import isotropic_spectrum
-from ..psd import ISO8608, ISO_BAND
+from ..psd import ISO8608
 from ..surface import DEFAULT_MODES, DEFAULT_PAD, METHODS, Surface, surface
-from .profile import spectrum_from_args
+from ._common import add_spectrum_arguments, check_outputs, spectrum_from_args
 
 NAME = "surface"
 HELP = """Generate a homogeneous isotropic 2D road surface from an ISO 8608 spectrum.
@@ -36,16 +36,7 @@ DEFAULT_OFFSETS = (-0.915, 0.915)
 
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``surface`` options."""
-    g = parser.add_argument_group("spectrum")
-    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
-                   help="ISO 8608 class (default C unless --gd0 is given)")
-    g.add_argument("--gd0", type=float, default=None,
-                   help="Gd(n0) in m^3 instead of a class (n0 = 0.1 cycles/m)")
-    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
-    g.add_argument("--n-min", type=float, default=ISO_BAND[0],
-                   help=f"lowest spatial frequency, cycles/m (default {ISO_BAND[0]})")
-    g.add_argument("--n-max", type=float, default=ISO_BAND[1],
-                   help=f"highest spatial frequency, cycles/m (default {ISO_BAND[1]})")
+    add_spectrum_arguments(parser)
     s = parser.add_argument_group("sampling")
     s.add_argument("--length", type=float, default=100.0, help="length in m (default 100)")
     s.add_argument("--width", type=float, default=4.0, help="width in m (default 4)")
@@ -72,19 +63,6 @@ def register(parser: argparse.ArgumentParser) -> None:
                    help="lateral positions (m) of the lines in the PSD panel (default "
                         "-0.915 0.915 if the road is wide enough, else 0)")
 
-
-def _check_outputs(output: Path | None, plot: Path | None) -> None:
-    if output is not None:
-        check_output_path(output, "-o/--output")
-        if output.suffix.lower() not in SURFACE_FORMATS:
-            raise ValueError(f"-o/--output must end with one of {', '.join(SURFACE_FORMATS)}; "
-                             f"got {str(output)!r}")
-    if plot is not None:
-        check_output_path(plot, "--plot")
-        if not plot.suffix:
-            raise ValueError(f"--plot needs a file suffix such as .png or .pdf; got {str(plot)!r}")
-    if output is not None and plot is not None and output.resolve() == plot.resolve():
-        raise ValueError(f"-o/--output and --plot must be different files; both are {output}")
 
 
 def _offsets(args: argparse.Namespace) -> list[float]:
@@ -126,7 +104,7 @@ def summary(s: Surface) -> str:
 def run(args: argparse.Namespace) -> int:
     """Generate, summarise, write."""
     psd = spectrum_from_args(args)
-    _check_outputs(args.output, args.plot)
+    check_outputs(args.output, args.plot, SURFACE_FORMATS)
     offsets = _offsets(args)
     s = surface(psd, args.length, args.width, args.dx, dy=args.dy, seed=args.seed,
                 method=args.method, n_modes=args.modes, pad=args.pad)

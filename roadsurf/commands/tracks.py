@@ -7,9 +7,10 @@ import re
 from pathlib import Path
 
 from ..cli import atomic_paths
+from ..io import FORMATS
 from ..profiles import AMPLITUDES
 from ..tracks import COHERENCE_OPTIONS, tracks
-from .profile import check_outputs, spectrum_from_args
+from ._common import add_spectrum_arguments, check_outputs, spectrum_from_args
 
 NAME = "tracks"
 HELP = """Generate parallel wheel-track profiles on one road with a prescribed coherence.
@@ -41,15 +42,7 @@ def _floats(text: str) -> list[float]:
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``tracks`` options."""
     parser._negative_number_matcher = _NEG_LIST  # see _NEG_LIST
-    g = parser.add_argument_group("spectrum")
-    g.add_argument("--class", dest="road_class", metavar="A-H", default=None,
-                   help="ISO 8608 class (default C unless --gd0 is given)")
-    g.add_argument("--gd0", type=float, default=None, help="Gd(n0) in m^3 instead of a class")
-    g.add_argument("--w", type=float, default=2.0, help="waviness w > 1 (default 2)")
-    g.add_argument("--n-min", type=float, default=0.011,
-                   help="lowest spatial frequency, cycles/m (default 0.011)")
-    g.add_argument("--n-max", type=float, default=2.83,
-                   help="highest spatial frequency, cycles/m (default 2.83)")
+    add_spectrum_arguments(parser)
     t = parser.add_argument_group("tracks")
     t.add_argument("--offsets", type=_floats, default=[-0.915, 0.915],
                    help="lateral offsets in m, positive to the left, comma separated "
@@ -73,7 +66,7 @@ def register(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Generate, summarise, write."""
     psd = spectrum_from_args(args)
-    check_outputs(args.output, args.plot)
+    check_outputs(args.output, args.plot, FORMATS)
     coh: object = args.coherence
     if args.coherence not in COHERENCE_OPTIONS:
         p = Path(args.coherence)
