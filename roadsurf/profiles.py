@@ -499,8 +499,56 @@ def harmonic_bins(psd: RoadPSD, length: float, n_harmonics: int | None = None) -
 # Profile
 # ----------------------------------------------------------------------------
 
+class SampledRoad:
+    """Behaviour shared by road data sampled uniformly along x.
+
+    :class:`Profile`, :class:`~roadsurf.tracks.Tracks` and
+    :class:`~roadsurf.surface.Surface` are frozen dataclasses with the
+    attributes ``x`` (nx,) in m, ``z`` in m, ``psd``, ``seed`` and ``meta``;
+    this mixin gives them the sampling properties and the common metadata.
+    """
+
+    x: np.ndarray
+    z: np.ndarray
+    psd: RoadPSD | None
+    seed: dict[str, Any] | None
+    meta: dict[str, Any]
+
+    @property
+    def nx(self) -> int:
+        """Number of samples along x."""
+        return int(self.x.size)
+
+    @property
+    def dx(self) -> float:
+        """Mean sample spacing along x, m."""
+        return float((self.x[-1] - self.x[0]) / (self.x.size - 1)) if self.x.size > 1 else 0.0
+
+    @property
+    def length(self) -> float:
+        """Span ``x[-1] - x[0]``, m."""
+        return float(self.x[-1] - self.x[0])
+
+    def rms(self) -> float:
+        """Root-mean-square height about the mean, m."""
+        return float(np.std(self.z))
+
+    def _metadata(self, **sampling: Any) -> dict[str, Any]:
+        """``meta`` + sampling entries + the psd (and its ISO class) + the seed record."""
+        d: dict[str, Any] = dict(self.meta)
+        d.update(sampling)
+        if self.psd is not None:
+            d["psd"] = self.psd.to_dict()
+            cls = getattr(self.psd, "road_class", None)
+            if cls is not None:
+                d["road_class"] = cls
+        if self.seed is not None:
+            d["seed"] = self.seed
+        return d
+
+
 @dataclass(frozen=True, eq=False)
-class Profile:
+class Profile(SampledRoad):
     """A longitudinal road profile ``z(x)``.
 
     Attributes
@@ -546,25 +594,6 @@ class Profile:
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "z", z)
 
-    @property
-    def nx(self) -> int:
-        """Number of samples."""
-        return int(self.x.size)
-
-    @property
-    def dx(self) -> float:
-        """Mean sample spacing, m."""
-        return float((self.x[-1] - self.x[0]) / (self.x.size - 1)) if self.x.size > 1 else 0.0
-
-    @property
-    def length(self) -> float:
-        """Span ``x[-1] - x[0]``, m."""
-        return float(self.x[-1] - self.x[0])
-
-    def rms(self) -> float:
-        """Root-mean-square height about the mean, m."""
-        return float(np.std(self.z))
-
     def estimate_psd(self, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
         """Welch PSD estimate ``(n, gd)`` (cycles/m, m^3); see :func:`roadsurf.estimate_psd`."""
         return estimate_psd(self.x, self.z, **kwargs)
@@ -575,19 +604,11 @@ class Profile:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable metadata (no arrays): psd, method, amplitudes, seed, sampling."""
-        d: dict[str, Any] = dict(self.meta)
-        d.update({"nx": self.nx, "dx_m": self.dx, "length_m": self.length})
-        if self.psd is not None:
-            d["psd"] = self.psd.to_dict()
-            cls = getattr(self.psd, "road_class", None)
-            if cls is not None:
-                d["road_class"] = cls
+        d = self._metadata(nx=self.nx, dx_m=self.dx, length_m=self.length)
         if self.method is not None:
             d["method"] = self.method
         if self.amplitudes is not None:
             d["amplitudes"] = self.amplitudes
-        if self.seed is not None:
-            d["seed"] = self.seed
         return d
 
     @classmethod

@@ -83,7 +83,7 @@ from scipy import fft as sfft
 
 from ._validation import SeedLike, check_finite_array, check_in, check_positive
 from .isotropic import IsotropicSpectrum, isotropic_spectrum
-from .profiles import Profile, _seed_record, check_sampling
+from .profiles import Profile, SampledRoad, _seed_record, check_sampling
 from .psd import RoadPSD, psd_from_dict
 
 __all__ = [
@@ -118,7 +118,7 @@ _TWO_PI = 2.0 * math.pi
 # ----------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
-class Surface:
+class Surface(SampledRoad):
     """A road surface ``z(x, y)`` sampled on a grid.
 
     Attributes
@@ -169,11 +169,6 @@ class Surface:
             object.__setattr__(self, name, a)
 
     @property
-    def nx(self) -> int:
-        """Number of longitudinal samples."""
-        return int(self.x.size)
-
-    @property
     def ny(self) -> int:
         """Number of lateral samples (lines)."""
         return int(self.y.size)
@@ -184,28 +179,14 @@ class Surface:
         return (self.ny, self.nx)
 
     @property
-    def dx(self) -> float:
-        """Mean longitudinal spacing, m."""
-        return float((self.x[-1] - self.x[0]) / (self.x.size - 1))
-
-    @property
     def dy(self) -> float:
         """Mean lateral spacing, m."""
         return float((self.y[-1] - self.y[0]) / (self.y.size - 1))
 
     @property
-    def length(self) -> float:
-        """``x[-1] - x[0]``, m."""
-        return float(self.x[-1] - self.x[0])
-
-    @property
     def width(self) -> float:
         """``y[-1] - y[0]``, m."""
         return float(self.y[-1] - self.y[0])
-
-    def rms(self) -> float:
-        """Root-mean-square height about the mean, m."""
-        return float(np.std(self.z))
 
     def track(self, y: float) -> Profile:
         """The longitudinal line at lateral position ``y`` as a :class:`Profile`.
@@ -262,18 +243,10 @@ class Surface:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable metadata (no arrays)."""
-        d: dict[str, Any] = dict(self.meta)
-        d.update({"nx": self.nx, "ny": self.ny, "dx_m": self.dx, "dy_m": self.dy,
-                  "length_m": self.length, "width_m": self.width})
-        if self.psd is not None:
-            d["psd"] = self.psd.to_dict()
-            cls = getattr(self.psd, "road_class", None)
-            if cls is not None:
-                d["road_class"] = cls
+        d = self._metadata(nx=self.nx, ny=self.ny, dx_m=self.dx, dy_m=self.dy,
+                           length_m=self.length, width_m=self.width)
         if self.method is not None:
             d["method"] = self.method
-        if self.seed is not None:
-            d["seed"] = self.seed
         return d
 
     @classmethod

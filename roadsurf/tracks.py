@@ -80,7 +80,15 @@ from scipy.interpolate import CubicSpline
 from ._validation import SeedLike, check_finite_array, check_in
 from .coherence import CoherenceEstimate, CoherenceFit, estimate_coherence
 from .coherence import coherence as _coherence
-from .profiles import AMPLITUDES, Profile, _seed_record, fft_grid, fft_synthesize, spectral_noise
+from .profiles import (
+    AMPLITUDES,
+    Profile,
+    SampledRoad,
+    _seed_record,
+    fft_grid,
+    fft_synthesize,
+    spectral_noise,
+)
 from .psd import RoadPSD, psd_from_dict
 
 __all__ = ["COHERENCE_OPTIONS", "Tracks", "read_tracks", "tracks", "write_tracks"]
@@ -90,7 +98,7 @@ COHERENCE_OPTIONS = ("isotropic", "identical", "independent", "surface")
 
 
 @dataclass(frozen=True, eq=False)
-class Tracks:
+class Tracks(SampledRoad):
     """Parallel longitudinal profiles ("wheel tracks").
 
     Attributes
@@ -142,16 +150,6 @@ class Tracks:
         """Number of tracks."""
         return int(self.y.size)
 
-    @property
-    def nx(self) -> int:
-        """Samples per track."""
-        return int(self.x.size)
-
-    @property
-    def dx(self) -> float:
-        """Mean spacing, m."""
-        return float((self.x[-1] - self.x[0]) / (self.x.size - 1)) if self.x.size > 1 else 0.0
-
     def track(self, i: int) -> Profile:
         """Track ``i`` as a :class:`~roadsurf.profiles.Profile`."""
         if not (isinstance(i, (int, np.integer)) and -self.n_tracks <= i < self.n_tracks):
@@ -172,14 +170,9 @@ class Tracks:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON metadata (no arrays): offsets, psd, coherence, seed, sampling."""
-        d: dict[str, Any] = dict(self.meta)
-        d.update({"offsets_m": self.y.tolist(), "nx": self.nx, "dx_m": self.dx})
-        if self.psd is not None:
-            d["psd"] = self.psd.to_dict()
+        d = self._metadata(offsets_m=self.y.tolist(), nx=self.nx, dx_m=self.dx)
         if self.coherence is not None:
             d["coherence"] = self.coherence
-        if self.seed is not None:
-            d["seed"] = self.seed
         return d
 
     def save(self, path: str | Path) -> Path:
