@@ -10,9 +10,9 @@ H20-44 truck, speeds 10-35 m/s, ISO 8608 classes A-C, the four road descriptions
 Each (bridge, class) pair is one :class:`vbi_backends.study.Study`, run by
 :func:`vbi_backends.study.run_study` on any ``concurrent.futures.Executor`` (a
 local pool, or a Dask client's executor). The task function :func:`paper_task`
-is the runner's default simulation task with two additions: the bridge is a
-preset deck (the ``[bridge]`` table names it), and the body ROLL and PITCH
-acceleration RMS are recorded next to the runner's metrics. The study files are
+does what the runner's default simulation task does (same road pairing, same
+metric names) with two additions: the bridge is a preset deck (the ``[bridge]``
+table names it), and the body ROLL and PITCH acceleration RMS are recorded. The study files are
 written as TOML next to the results, so ``vbi study <file>`` (with this
 repository on ``PYTHONPATH``) reruns them, e.g. on a cluster.
 """
@@ -23,7 +23,6 @@ import functools
 import json
 import math
 import time
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -56,28 +55,51 @@ def _dof_rms(res: Any, dof: str) -> float:
 
 
 def paper_task(study: Any, task: Any) -> dict[str, float]:
-    """Study task: the runner's simulation task on a preset deck, plus roll/pitch RMS.
+    """Study task: one H20-44 crossing of a preset deck on the task's random road.
 
+    Built on public APIs only (so internal changes of the runner's default task do not
+    break it), with the same pairing rule: the wheel tracks are
+    ``roadsurf.tracks(ISO8608(class), wheel paths, length, dx, coherence=description,
+    seed=task.seed_sequence(study.seed))``, the same for every speed and backend.
     ``study.bridge`` is ``{"type": "preset", "name": <preset function>}``.
+
+    Returns the runner's metric names (``daf_deflection``, ``daf_moment``,
+    ``max_contact_force``, ``dlc``, ``liftoff_count``, ``body_acc_rms``,
+    ``body_acc_rms_wk``) plus ``body_roll_acc_rms`` and ``body_pitch_acc_rms``
+    (rad/s^2, NaN for reduced vehicles without that DOF).
     """
+    import roadsurf as rs
     import vbi_backends as vbi
-    from vbi_backends.backends.base import UnknownOptionWarning
-    from vbi_backends.study import simulation as sim
 
     bridge = _preset(study.bridge["name"])
-    vehicle, lane = sim.build_vehicle(study)
-    road = sim.road_for(study, task, bridge, vehicle, lane)
+    vehicle = vbi.vehicles.h20_44()
+    vtab = study.vehicles[0] if hasattr(study, "vehicles") else study.vehicle
+    if vtab.get("type") != "h20_44":
+        raise ValueError(f"[vehicle] type must be 'h20_44' for this study; got {vtab!r}")
+    lane = float(vtab.get("lane_offset", 0.0))
+    approach = float(study.road.get("approach", 30.0))
+    dx = float(study.road.get("dx", 0.05))
+    paths = np.unique(np.round(lane + np.asarray(vehicle.wheel_y, dtype=float), 12))
+    length = approach + bridge.length + vehicle.length + 2.0
+    road = rs.tracks(rs.ISO8608(study.road["class"]), paths, length, dx,
+                     coherence=task.description, seed=task.seed_sequence(study.seed))
     sc = vbi.Scenario(bridge=bridge, vehicle=vehicle, speed=task.speed, lane_offset=lane,
                       road=road, bumps=[vbi.Bump(**b) for b in study.bumps],
-                      approach=float(study.road.get("approach", sim.DEFAULT_APPROACH)))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", UnknownOptionWarning)
-        res = vbi.simulate(sc, backend=task.backend,
-                           **study.backend_options.get(task.backend, {}))
-    out = sim.metrics_of(study, res)
-    out["body_roll_acc_rms"] = _dof_rms(res, "body.roll")
-    out["body_pitch_acc_rms"] = _dof_rms(res, "body.pitch")
-    return out
+                      approach=approach)
+    res = vbi.simulate(sc, backend=task.backend, **study.backend_options.get(task.backend, {}))
+    has_m = res.moment is not None and len(res.moment_x) > 0
+    d = res.dlc()
+    return {
+        "daf_deflection": res.daf("deflection"),
+        "daf_moment": res.daf("moment") if has_m else math.nan,
+        "max_contact_force": float(np.max(res.contact_force)),
+        "dlc": float(np.nanmax(d)) if np.any(np.isfinite(d)) else math.nan,
+        "liftoff_count": float(res.liftoff().total),
+        "body_acc_rms": res.body_acceleration_rms(),
+        "body_acc_rms_wk": res.body_acceleration_rms(weighted=True),
+        "body_roll_acc_rms": _dof_rms(res, "body.roll"),
+        "body_pitch_acc_rms": _dof_rms(res, "body.pitch"),
+    }
 
 
 def study_dict(bridge: str, road_class: str, samples: int, speeds: list[float],
@@ -122,7 +144,7 @@ def run(out: Path, figures: Path, *, quick: bool, workers: int | None = None,
         raise NotRun(f"backends not registered: {', '.join(missing)}")
     require("roadsurf", "tracks")
     classes = ["C"] if quick else ["A", "B", "C"]
-    samples = 3 if quick else 30
+    samples = 5 if quick else 30
     speeds = [10.0, 22.5, 35.0] if quick else [10.0, 15.0, 20.0, 25.0, 30.0, 35.0]
     results: dict[tuple[str, str], list[dict[str, Any]]] = {}
     timings: dict[tuple[str, str], float] = {}
@@ -135,8 +157,11 @@ def run(out: Path, figures: Path, *, quick: bool, workers: int | None = None,
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "study.toml").write_text(_toml(d))
             t0 = time.perf_counter()
+            # "spawn": a forked worker of a parent that already ran numba's parallel
+            # threading layer (the surface cases) dies on the "surface" description
             runres = st.run_study(study, folder, workers=workers, executor=executor,
-                                  write_outputs=False, progress=False)
+                                  write_outputs=False, progress=False,
+                                  mp_context=None if executor is not None else "spawn")
             timings[(bridge, cl)] = time.perf_counter() - t0
             store = st.StudyStore(folder, study, st.runner.task_identity(paper_task))
             try:
@@ -384,8 +409,7 @@ def liftoff_demo(figures: Path, dpi: int = 80) -> dict[str, Any]:
         lo = res["coupled-fem"].liftoff()
         statement = (f"*Supported:* coupled-fem shows {lo.total} lift-off event(s) "
                      f"(airborne {', '.join(f'{1e3 * d:.1f}' for d in lo.duration)} ms per "
-                     "wheel) and the contact force returns to the static load after landing; "
-                     "the unilateral contact itself is verified against an independent "
+                     "wheel); the unilateral contact itself is verified against an independent "
                      "solution in the liftoff-bump case." if lo.total else
                      "*Not shown:* no lift-off occurred with this bump.")
     else:

@@ -135,28 +135,47 @@ def study_conclusions(st: dict[str, Any]) -> str:
                     biggest = max(biggest, abs(p.mean) / abs(ref))
         return n_sig, n_tot, biggest
 
+    from scipy.stats import binom
+
+    def chance_p(k: int, n: int) -> float:
+        """P(at least k of n 95 % intervals exclude zero when there is no effect)."""
+        return float(binom.sf(k - 1, n, 0.05)) if n else math.nan
+
+    def verdict(k: int, n: int) -> str:
+        p = chance_p(k, n)
+        return (f"{k} of {n} intervals exclude zero (chance alone gives that with "
+                f"probability {p:.2g})")
+
+    lines.append("Rule: with no effect, each 95 % interval excludes zero with probability "
+                 "0.05, so an effect is called *measured* only when the number of intervals "
+                 "that exclude zero is unlikely by chance (binomial probability < 0.05).\n")
     # (1) bridge response
     lines.append("**(1) Bridge response (DAF of midspan deflection and moment).**")
-    any_sig = False
+    tot: dict[str, tuple[int, int]] = {}
     for desc in DESCRIPTIONS:
         if desc == REFERENCE:
             continue
+        kk = nn = 0
         for m in ("daf_deflection", "daf_moment"):
             k, n, big = count(m, desc)
-            any_sig |= k > 0
+            kk, nn = kk + k, nn + n
             lines.append(f"* {desc} vs surface, {m}: CI excludes zero in {k} of {n} "
                          f"(bridge, class, speed) cells; largest mean difference "
                          f"{big:.3f}.")
+        tot[desc] = (kk, nn)
     lines.append("")
-    k_id = count("daf_deflection", "identical")[0] + count("daf_moment", "identical")[0]
-    if k_id > 0:
-        lines.append("*Supported in part:* the one-profile-under-all-wheels description "
-                     "changes the DAF measurably in the cells listed above. ")
+    k_id, n_id = tot["identical"]
+    if chance_p(k_id, n_id) < 0.05:
+        lines.append("*Supported:* the one-profile-under-all-wheels description changes the "
+                     f"DAF measurably ({verdict(k_id, n_id)}). ")
     else:
-        lines.append("*Not resolved by this run:* no DAF difference between the identical "
-                     "profile and the full surface is significant at this sample size; "
-                     "the DAF differences between descriptions are smaller than the sample-"
-                     "to-sample scatter of the DAF (a few samples per cell in quick mode). ")
+        lines.append("*Not resolved by this run:* identical vs surface DAF: "
+                     f"{verdict(k_id, n_id)}, so the DAF differences between descriptions are "
+                     "not distinguishable from the sample-to-sample scatter at this sample "
+                     "size. More samples (full mode) are needed to confirm or refute the paper "
+                     "on the DAF. ")
+    k_in, n_in = tot["independent"]
+    lines.append(f"Independent vs surface DAF: {verdict(k_in, n_in)}.")
     lines.append("Why (an interpretation, not tested separately): the deck's bending responds "
                  "mainly to the SUM of the left and right wheel forces, i.e. to the average of "
                  "the two tracks; the descriptions differ in the coherence between the tracks, "
@@ -165,11 +184,13 @@ def study_conclusions(st: dict[str, Any]) -> str:
                  "and the vehicle-bridge frequency ratio.\n")
     # (2) vehicle vibration
     lines.append("**(2) Vehicle vibration (body bounce and roll acceleration RMS).**")
+    vib: dict[tuple[str, str], tuple[int, int]] = {}
     for desc in DESCRIPTIONS:
         if desc == REFERENCE:
             continue
         for m in ("body_acc_rms", "body_roll_acc_rms"):
             k, n, big = count(m, desc, rel=True)
+            vib[(desc, m)] = (k, n)
             lines.append(f"* {desc} vs surface, {m}: CI excludes zero in {k} of {n} cells; "
                          f"largest mean difference {100 * big:.0f} % of the surface value.")
     roll_id = []
@@ -178,7 +199,8 @@ def study_conclusions(st: dict[str, Any]) -> str:
                               backend="coupled-fem"))
     lines.append(f"* identical tracks give a body roll acceleration RMS of at most "
                  f"{np.nanmax(np.abs(roll_id)):.2e} rad/s^2 (no roll input at all).\n")
-    k_roll = count("body_roll_acc_rms", "identical")[0]
+    k_roll, n_roll = vib[("identical", "body_roll_acc_rms")]
+    k_b, n_b = vib[("identical", "body_acc_rms")]
     ind = []
     for rows in st["results"].values():
         for sp in speeds:
@@ -188,37 +210,44 @@ def study_conclusions(st: dict[str, Any]) -> str:
                       backend="coupled-fem")
             ind.append(float(np.nanmean(x - y)))
     n_pos = sum(v > 0 for v in ind)
-    lines.append(("*Supported:* the road description changes the vehicle vibration, most "
-                  "clearly in roll, which identical tracks cannot excite. " if k_roll > 0
-                  else "*Not resolved by this run* for the vehicle roll. ") +
+    lines.append((f"*Supported for roll:* identical vs surface roll RMS: "
+                  f"{verdict(k_roll, n_roll)}; identical tracks cannot excite roll at all. "
+                  if chance_p(k_roll, n_roll) < 0.05 else
+                  f"*Not resolved for roll:* {verdict(k_roll, n_roll)}. ") +
+                 (f"Bounce, identical vs surface: {verdict(k_b, n_b)}"
+                  + (" (measured). " if chance_p(k_b, n_b) < 0.05 else " (not resolved). ")) +
                  f"Independent tracks give a larger mean roll RMS than the surface in "
-                 f"{n_pos} of {len(ind)} cells (they lack the long-wave correlation that "
-                 "makes the real tracks move together). ")
+                 f"{n_pos} of {len(ind)} cells (expected: independent tracks lack the "
+                 "long-wave correlation that makes real tracks rise and fall together). ")
     lines.append("Only the 3D vehicle (coupled-fem, modal) has a roll DOF: planar and "
                  "vertical models cannot show this effect at all.\n")
     # (3) closed-form coherence vs surface
-    k, n, _ = count("daf_deflection", "isotropic")
-    k2, n2, _ = count("body_roll_acc_rms", "isotropic")
-    lines.append("**(3) Closed-form coherence as a stand-in for the surface.** "
-                 f"isotropic (coherent tracks) vs full surface: DAF deflection CI excludes "
-                 f"zero in {k} of {n} cells, body roll in {k2} of {n2}. " + (
-                     "*Supported:* on these metrics the coherent tracks are statistically "
-                     "indistinguishable from lines of the 2D surface, as the paper's method "
-                     "assumes (and as the tracks-coherence verification case shows for the "
-                     "coherence itself). " if k + k2 == 0 else
-                     "*Partly supported:* some cells differ; see the tables. ") +
-                 ("Note that roads with the same seed are the same random numbers but NOT "
-                  "the same realisation for the surface description (another generator), so "
-                  "these pairs are only partly correlated and the intervals are wider than "
-                  "for identical vs independent vs isotropic, which share track 0.\n"))
+    k1, n1, b1 = count("daf_deflection", "isotropic")
+    k2, n2, b2 = count("body_roll_acc_rms", "isotropic", rel=True)
+    k3, n3, b3 = count("body_acc_rms", "isotropic", rel=True)
+    kk, nn = k1 + k2 + k3, n1 + n2 + n3
+    lines.append("**(3) Closed-form coherence as a stand-in for the surface.** isotropic "
+                 f"(coherent tracks) vs full surface, DAF deflection, body bounce and roll: "
+                 f"{verdict(kk, nn)}; largest mean differences {b1:.3f} (DAF), "
+                 f"{100 * b3:.0f} % (bounce), {100 * b2:.0f} % (roll). " + (
+                     "*Consistent with the paper:* no difference beyond chance, i.e. the "
+                     "coherent tracks reproduce the bridge and vehicle response of lines of "
+                     "the 2D surface at this sample size (and the tracks-coherence case "
+                     "verifies the coherence itself). " if chance_p(kk, nn) >= 0.05 else
+                     "*Not supported by this run:* the coherent tracks differ from the "
+                     "surface more often than chance explains; see the tables. ") +
+                 ("Note: the surface description uses another generator, so its roads are "
+                  "NOT the same realisation as the other descriptions for the same seed; these "
+                  "pairs are only partly correlated and their intervals are wider.\n"))
     # (4) lift-off
     lo = st.get("liftoff")
     if lo:
         lines.append("**(4) Lift-off over a bump on the deck.** " + lo["statement"] + "\n")
     lines.append("**Model fidelity.** Planar and vertical backends run the equivalent beam of "
                  "each deck (one DOF across the width): their DAF differs from coupled-fem by "
-                 "the amounts in the backend tables above, because the deck's torsional and "
-                 "transverse modes and the load distribution across girders are absent; their "
-                 "max contact force is per lumped AXLE (two wheels), not per wheel.\n")
+                 "the amounts in the backend tables above (interpretation: the deck's "
+                 "torsional and transverse modes and the load distribution across the width "
+                 "are absent from a beam); their max contact force is per lumped AXLE (two "
+                 "wheels), not per wheel.\n")
     lines.append("Bridges: " + "; ".join(f"{k}: {v}" for k, v in BRIDGES.items()) + ".\n")
     return "\n".join(lines)
