@@ -255,3 +255,134 @@ def opensees_deck(ctx: Context) -> Outcome:
                           "girder_bridge preset not compared with OpenSees (shell + offset "
                           "frame girders not built in OpenSees here)"],
                    data={"f_default": f_dflt.tolist()})
+
+
+def _opensees_girder_frequencies(br, k: int = 6) -> np.ndarray:
+    """A girder deck (``girder_deck``, lumped mass) in OpenSees.
+
+    Deck: ShellMITC4 + ElasticMembranePlateSection on the same mesh (6 DOFs per node).
+    Girders and diaphragms: ``elasticBeamColumn`` (Euler-Bernoulli, lumped translational
+    mass) between girder nodes ``e`` below the deck nodes, each tied to its deck node by a
+    ``rigidLink beam`` (so the girder mass sits at the girder, as in our offset frames).
+    Bearings on the deck nodes of the girder lines: w fixed everywhere, u on the first
+    support line, v at the centre girder (as in ``girder_deck``).
+    """
+    try:
+        import openseespy.opensees as ops
+    except Exception as exc:
+        raise NotRun(f"openseespy not importable ({type(exc).__name__}: {exc})") from None
+    m = br.material
+    g, dph, e = m["girder"], m["diaphragm"], float(m["girder_offset"])
+    xg, yg = br.x_nodes, br.y_nodes
+    nxn = xg.size
+    ops.wipe()
+    ops.model("basic", "-ndm", 3, "-ndf", 6)
+    for j, y in enumerate(yg):
+        for i, x in enumerate(xg):
+            ops.node(1 + j * nxn + i, float(x), float(y), 0.0)
+    ops.section("ElasticMembranePlateSection", 1, m["E"], m["nu"], m["thickness"],
+                m["density"])
+    et = 1
+    for j in range(yg.size - 1):
+        for i in range(nxn - 1):
+            n1 = 1 + j * nxn + i
+            ops.element("ShellMITC4", et, n1, n1 + 1, n1 + 1 + nxn, n1 + nxn, 1)
+            et += 1
+    ops.geomTransf("Linear", 1, 0.0, 0.0, 1.0)
+    below: set[int] = set()
+
+    def under(n: int) -> int:
+        tag = 1_000_000 + n
+        if n not in below:
+            below.add(n)
+            ops.node(tag, float(xg[(n - 1) % nxn]), float(yg[(n - 1) // nxn]), -e)
+            ops.rigidLink("beam", n, tag)
+        return tag
+
+    jg = [int(np.argmin(np.abs(yg - yv))) for yv in br.girder_y]
+    for j in jg:
+        for i in range(nxn - 1):
+            n1 = 1 + j * nxn + i
+            ops.element("elasticBeamColumn", et, under(n1), under(n1 + 1), g.area, g.E, g.G,
+                        g.J, g.Iy, g.Iz, 1, "-mass", g.density * g.area)
+            et += 1
+    ist = [int(np.argmin(np.abs(xg - s))) for s in br.support_stations]
+    if dph is not None:
+        for i in ist:
+            for j in range(jg[0], jg[-1]):
+                n1 = 1 + j * nxn + i
+                ops.element("elasticBeamColumn", et, under(n1), under(n1 + nxn), dph.area,
+                            dph.E, dph.G, dph.J, dph.Iy, dph.Iz, 1, "-mass",
+                            dph.density * dph.area)
+                et += 1
+    centre = int(np.argmin(np.abs(br.girder_y)))
+    for si, i in enumerate(ist):
+        for gi, j in enumerate(jg):
+            ops.fix(1 + j * nxn + i, 1 if si == 0 else 0, 1 if gi == centre else 0, 1, 0, 0, 0)
+    ops.constraints("Transformation")
+    ops.numberer("RCM")
+    ops.system("BandGeneral")
+    ops.algorithm("Linear")
+    ops.integrator("Newmark", 0.5, 0.25)
+    ops.analysis("Transient")
+    lam = np.array(ops.eigen(k))
+    ops.wipe()
+    return np.sqrt(lam) / (2 * math.pi)
+
+
+@case("opensees-girder-deck", "Bridge finite elements",
+      "Composite girder deck vs OpenSees (first 6 modes)",
+      "preset `girder_bridge` geometry (25 m, 4 AASHTO IV girders, 0.22 m deck, diaphragms) "
+      "on its default 40 x 16 mesh, lumped mass; also without the girder offsets (e = 0)",
+      "the same mesh in OpenSees: ShellMITC4 deck, elasticBeamColumn girders on rigidLink "
+      "beam offsets")
+def opensees_girder(ctx: Context) -> Outcome:
+    import matplotlib.pyplot as plt
+
+    deck = require("vbi_backends.bridges.deck")
+    presets = require("vbi_backends.bridges.presets")
+    frame = require("vbi_backends.bridges.frame")
+    rows, diffs = [], {}
+    for label, off in (("composite (offset 0.853 m)", None), ("no offset (e = 0)", 0.0)):
+        if off is None:
+            br = presets.girder_bridge(mass="lumped")
+        else:
+            br = deck.girder_deck(
+                spans=[25.0], width=9.6, n_girders=4, girder=presets.AASHTO_TYPE_IV,
+                deck_thickness=0.22, girder_offset=1e-9, E=3.0e10, nu=0.2, density=2500.0,
+                mesh=(40, 16), mass="lumped",
+                diaphragm=frame.FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0))
+        theirs = _opensees_girder_frequencies(br)
+        ours = br.eigen(6)[0]
+        d = np.abs(ours / theirs - 1)
+        diffs[label] = d
+        for kk in range(6):
+            rows.append([label, kk + 1, theirs[kk], ours[kk], d[kk]])
+    fig, ax = plt.subplots(figsize=(5.5, 3))
+    for label, d in diffs.items():
+        ax.plot(np.arange(1, 7), 100 * d, "o-", label=label)
+    ax.axhline(2.0, color="k", ls="--", lw=0.8, label="tolerance")
+    ax.set_xlabel("mode")
+    ax.set_ylabel("|f / f_OpenSees - 1|, %")
+    ax.legend(fontsize=7)
+    fname = ctx.savefig(fig, "opensees_girder_deck")
+    comp = diffs["composite (offset 0.853 m)"]
+    return Outcome(error=float(comp.max()), tolerance=0.02,
+                   error_label="max relative frequency difference, composite deck, 6 modes",
+                   tolerance_source="1 % for the shell discretisation (opensees-deck: < 0.7 % "
+                   "at this element size) + 1 % for mass-lumping details (our lumped frame "
+                   "mass has torsional inertia, ~1.5 % of the deck's torsional inertia)",
+                   figure=fname,
+                   notes=[f"bending mode 1 differs by {100 * comp[0]:.2f} %; the largest "
+                          f"difference is mode {int(np.argmax(comp)) + 1} "
+                          f"({100 * comp.max():.1f} %); without offsets the largest is "
+                          f"{100 * diffs['no offset (e = 0)'].max():.1f} %: the discrepancy "
+                          "comes with the rigid offsets, in the torsional / lateral modes "
+                          "(ours lower). Possible causes, NOT tested here: the shells' "
+                          "drilling stiffness (ours: a small stabilising term; ShellMITC4: "
+                          "its own), which the offset girders load through the deck "
+                          "rotations, and the frames' lumped rotary/torsional inertia. "
+                          "Unresolved: the deck model's torsional modes need a second "
+                          "independent check."],
+                   tables=[md_table(["model", "mode", "OpenSees (Hz)", "ours (Hz)",
+                                     "rel. difference"], rows)])
