@@ -110,8 +110,11 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler:
         client = connect_scheduler(args.scheduler, args.timeout)
         executor = client.get_executor(pure=False)   # every task is distinct; skip hashing
-        nthreads = sum(client.nthreads().values()) or 1
-        max_in_flight = 2 * nthreads
+        nthreads = sum(client.nthreads().values())
+        if nthreads == 0:
+            print(f"vbi study: the Dask cluster at {args.scheduler} has no workers yet; "
+                  "tasks wait until workers join", file=sys.stderr)
+        max_in_flight = 2 * max(nthreads, 1)
     try:
         with _sigterm_as_interrupt():
             res = run_study(study, out, executor=executor, workers=args.workers,
