@@ -235,3 +235,18 @@ def test_dry_run_checks_the_models(tmp_path, capsys):
                                                          "n_elements = 20\nwidth = 3.0"))
     assert MAIN(["study", str(bad), "--dry-run"]) == 2
     assert "[bridge] (beam)" in capsys.readouterr().err
+
+
+def test_scheduler_option_runs_on_a_dask_cluster(tmp_path):
+    import distributed  # the dask extra is installed in CI: no skip
+
+    toml = synthetic_toml(tmp_path / "s.toml", samples=2)
+    assert MAIN(["study", str(toml), "-o", str(tmp_path / "local"), "--workers", "2",
+                 "--no-figures"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        assert MAIN(["study", str(toml), "-o", str(tmp_path / "dask"), "--no-figures",
+                     "--scheduler", cluster.scheduler_address]) == 0
+    assert ((tmp_path / "dask" / "metrics.csv").read_bytes()
+            == (tmp_path / "local" / "metrics.csv").read_bytes())
