@@ -58,6 +58,15 @@ def main(argv: list[str] | None = None) -> int:
         parts_study.append("Not run (`--no-study`).\n")
     else:
         parts_study += _study(args, out, figures)
+        gd = next((r for r in results if r.case.id == "opensees-girder-deck"), None)
+        if gd is not None and gd.status == "fail" and gd.outcome is not None:
+            parts_study.append(
+                f"**Caveat on the girder bridge:** its 3D deck model did not pass the OpenSees "
+                f"comparison ([opensees-girder-deck](#opensees-girder-deck): largest "
+                f"frequency difference {100 * gd.outcome.error:.1f} % in the torsional / "
+                f"lateral modes; the bending mode agrees). Its coupled-fem and modal results, "
+                f"roll in particular, carry that model uncertainty; the continuous slab "
+                f"passed ([opensees-deck](#opensees-deck)).\n")
     parts_perf = ["## Performance\n"]
     if args.no_performance:
         parts_perf.append("Not run (`--no-performance`).\n")
