@@ -342,7 +342,7 @@ def opensees_girder(ctx: Context) -> Outcome:
     deck = require("vbi_backends.bridges.deck")
     presets = require("vbi_backends.bridges.presets")
     frame = require("vbi_backends.bridges.frame")
-    rows, diffs = [], {}
+    rows, diffs, signs = [], {}, {}
     for label, off in (("composite (offset 0.853 m)", None), ("no offset (e = 0)", 0.0)):
         if off is None:
             br = presets.girder_bridge(mass="lumped")
@@ -356,6 +356,7 @@ def opensees_girder(ctx: Context) -> Outcome:
         ours = br.eigen(6)[0]
         d = np.abs(ours / theirs - 1)
         diffs[label] = d
+        signs[label] = np.sign(ours - theirs)
         for kk in range(6):
             rows.append([label, kk + 1, theirs[kk], ours[kk], d[kk]])
     fig, ax = plt.subplots(figsize=(5.5, 3))
@@ -367,6 +368,8 @@ def opensees_girder(ctx: Context) -> Outcome:
     ax.legend(fontsize=7)
     fname = ctx.savefig(fig, "opensees_girder_deck")
     comp = diffs["composite (offset 0.853 m)"]
+    sign = signs["composite (offset 0.853 m)"]
+    bad = ", ".join(str(k + 1) for k in np.flatnonzero(comp > 0.02))
     return Outcome(error=float(comp.max()), tolerance=0.02,
                    error_label="max relative frequency difference, composite deck, 6 modes",
                    tolerance_source="1 % for the shell discretisation (opensees-deck: < 0.7 % "
@@ -375,14 +378,12 @@ def opensees_girder(ctx: Context) -> Outcome:
                    figure=fname,
                    notes=[f"bending mode 1 differs by {100 * comp[0]:.2f} %; the largest "
                           f"difference is mode {int(np.argmax(comp)) + 1} "
-                          f"({100 * comp.max():.1f} %); without offsets the largest is "
-                          f"{100 * diffs['no offset (e = 0)'].max():.1f} %: the discrepancy "
-                          "comes with the rigid offsets, in the torsional / lateral modes "
-                          "(ours lower). Possible causes, NOT tested here: the shells' "
-                          "drilling stiffness (ours: a small stabilising term; ShellMITC4: "
-                          "its own), which the offset girders load through the deck "
-                          "rotations, and the frames' lumped rotary/torsional inertia. "
-                          "Unresolved: the deck model's torsional modes need a second "
-                          "independent check."],
+                          f"({100 * comp.max():.1f} %, ours "
+                          f"{'lower' if sign[int(np.argmax(comp))] < 0 else 'higher'}); "
+                          f"modes above the tolerance: {bad or 'none'}; without offsets the "
+                          f"largest difference is {100 * diffs['no offset (e = 0)'].max():.1f}"
+                          " %. Possible causes of differences, NOT tested here: the shells' "
+                          "drilling stiffness (loaded by the offset girders through the deck "
+                          "rotations) and the frames' lumped rotary / torsional inertia."],
                    tables=[md_table(["model", "mode", "OpenSees (Hz)", "ours (Hz)",
                                      "rel. difference"], rows)])

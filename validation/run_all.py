@@ -63,9 +63,9 @@ def main(argv: list[str] | None = None) -> int:
             parts_study.append(
                 f"**Caveat on the girder bridge:** its 3D deck model did not pass the OpenSees "
                 f"comparison ([opensees-girder-deck](#opensees-girder-deck): largest "
-                f"frequency difference {100 * gd.outcome.error:.1f} % in the torsional / "
-                f"lateral modes; the bending mode agrees). Its coupled-fem and modal results, "
-                f"roll in particular, carry that model uncertainty; the continuous slab "
+                f"frequency difference {100 * gd.outcome.error:.1f} % over the first 6 modes, "
+                f"against a 2 % tolerance). Its coupled-fem and modal results carry that "
+                f"model uncertainty; the continuous slab "
                 f"passed ([opensees-deck](#opensees-deck)).\n")
     parts_perf = ["## Performance\n"]
     if args.no_performance:
