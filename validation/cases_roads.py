@@ -242,7 +242,7 @@ def isotropy_surface(ctx: Context) -> Outcome:
     import roadsurf as rs
 
     psd = rs.ISO8608("C")
-    n_real = ctx.n(6, 48)
+    n_real = ctx.n(12, 48)
     length, width, dx, nps = 200.0, 2.5, 0.05, 1024
     n, s_auto, s_cross, dy, n_seg = _surface_spectra(ctx, psd, n_real, length, width, dx, nps)
     lo, hi = 0.06, 2.5
