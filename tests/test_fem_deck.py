@@ -193,3 +193,13 @@ def test_girder_deck_bad_input():
         girder_deck([20.0], 8.0, 2, "I-beam", 0.2, 0.7)
     with pytest.raises(ValueError, match="girder_offset"):
         girder_deck([20.0], 8.0, 2, GIRDER, 0.2, -0.7)
+
+
+def test_girder_bridge_torsion_mode_mesh_converged():
+    # the torsional mode of the composite deck (girders on rigid offsets) converges under
+    # mesh refinement (h^2: 20 x 8 -> 40 x 16 changes it by 0.2 %, 80 x 32 gives 5.735 Hz);
+    # a drilling stiffness that locks (fully integrated Hughes-Brezzi, as OpenSees'
+    # ShellMITC4) would make it mesh-dependent (6.64 -> 6.26 Hz from 40 x 16 to 80 x 32)
+    f_coarse = girder_bridge(mesh=(20, 8)).eigen(3)[0]
+    f_fine = girder_bridge(mesh=(40, 16)).eigen(3)[0]
+    assert np.all(np.abs(f_coarse / f_fine - 1) < 0.01)
