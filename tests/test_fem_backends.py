@@ -311,3 +311,14 @@ def test_preset_girder_bridge_two_trucks_slow():
     rm = simulate(sc, backend="modal", f_max=150.0)
     assert rm.displacement[:, 0].min() == pytest.approx(rf.displacement[:, 0].min(), rel=0.02)
     assert rf.in_contact.all() and rf.contact_force.shape[1] == 8
+
+
+def test_docs_example_runs():
+    # the tour at the top of docs/fem.md is executed as written
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "docs" / "fem.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    ns: dict = {}
+    exec(compile(code, "docs/fem.md", "exec"), ns)
+    assert ns["res"].daf() > 1.0 and ns["m"][0] == pytest.approx(1e5 * 20.0 / 4, rel=1e-6)
