@@ -322,3 +322,11 @@ def test_docs_example_runs():
     ns: dict = {}
     exec(compile(code, "docs/fem.md", "exec"), ns)
     assert ns["res"].daf() > 1.0 and ns["m"][0] == pytest.approx(1e5 * 20.0 / 4, rel=1e-6)
+
+
+def test_multi_span_deck_records_every_midspan():
+    # default outputs: each midspan on the centre line (not the deck centre = a support)
+    br = slab(20.0, 4.0, 0.5, spans=[10.0, 10.0], mesh=(20, 4))
+    r = simulate(Scenario(bridge=br, vehicle=VEH, speed=20.0), backend="coupled-fem")
+    assert r.output_x[:2] == pytest.approx([5.0, 15.0])
+    assert r.daf() > 1.0 and r.daf(point=(15.0, 0.0)) > 1.0

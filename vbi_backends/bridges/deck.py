@@ -92,6 +92,17 @@ class DeckBridge(Bridge):
         return self.x_start + np.concatenate([[0.0], np.cumsum(self.spans)])
 
     @property
+    def midspans(self) -> np.ndarray:
+        """Midspan stations ``x`` (m), shape (n_spans,)."""
+        st = self.support_stations
+        return 0.5 * (st[:-1] + st[1:])
+
+    def default_output_points(self) -> list[tuple[float, float]]:
+        """Deck points recorded by default by the backends: every midspan on the
+        centre line ``y = 0``."""
+        return [(float(x), 0.0) for x in self.midspans]
+
+    @property
     def element_size(self) -> tuple[float, float]:
         """Largest element size ``(dx, dy)``, m."""
         return float(np.max(np.diff(self.x_nodes))), float(np.max(np.diff(self.y_nodes)))
