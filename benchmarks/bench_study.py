@@ -11,7 +11,7 @@ It measures, on a study of 40 tasks,
    this process and ``T_2`` the wall time of :func:`run_study` with 2 workers
    (pool start, pickling, SQLite commits and output tables included);
    for a CPU-bound synthetic task (~0.25 s per task) and for the real
-   simulation (planar / vertical backends on a 25 m beam);
+   simulation (coupled-fem / modal backends, H20-44 on a 25 m beam at 5 and 10 m/s);
 2. the per-task overhead of the runner and of the store against the bare loop,
    with a task that does nothing (``(T_runner - T_bare) / n``), and the cost
    of one SQLite commit (WAL, ``synchronous=FULL``).
@@ -141,13 +141,16 @@ def main() -> None:
     lines.append(("CPU-bound synthetic task (~0.25 s)", cpu.n_tasks, t_bare, t1, t2, busy))
     # 1b. The real simulation (warm: numba kernels compiled once in this process; the
     # forked workers inherit them).
-    real = study(None)
+    real_d = copy.deepcopy(BASE)
+    real_d["grid"].update(speeds=[5.0, 10.0], backends=["coupled-fem", "modal"])
+    real = Study.from_dict(real_d)                  # 40 crossings of ~0.2-0.4 s
     simulate_task(real, real.tasks()[0])
+    simulate_task(real, real.tasks()[1])
     r_bare = best(lambda: bare_loop(real, simulate_task))
     r1 = best(lambda: runner(real, 1))
     r2, rbusy = min((runner(real, 2), LAST_BUSY[0]) for _ in range(2))
-    lines.append(("real simulation (planar/vertical, 25 m beam)", real.n_tasks, r_bare, r1, r2,
-                  rbusy))
+    lines.append(("real simulation (coupled-fem/modal, 25 m beam, 5-10 m/s)", real.n_tasks,
+                  r_bare, r1, r2, rbusy))
     # 2. Overhead per task: a task that does nothing.
     empty = study({"function": "vbi_backends.study.tasks:synthetic_task"}, samples=50)
     e_bare = best(lambda: bare_loop(empty, synthetic_task))
