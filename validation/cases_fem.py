@@ -333,7 +333,8 @@ def _opensees_girder_frequencies(br, k: int = 6) -> np.ndarray:
 @case("opensees-girder-deck", "Bridge finite elements",
       "Composite girder deck vs OpenSees (first 6 modes)",
       "preset `girder_bridge` geometry (25 m, 4 AASHTO IV girders, 0.22 m deck, diaphragms) "
-      "on its default 40 x 16 mesh, lumped mass; also without the girder offsets (e = 0)",
+      "on its default 40 x 16 mesh and on 80 x 32, lumped mass; also without the girder "
+      "offsets (e = 0)",
       "the same mesh in OpenSees: ShellMITC4 deck, elasticBeamColumn girders on rigidLink "
       "beam offsets")
 def opensees_girder(ctx: Context) -> Outcome:
@@ -342,21 +343,22 @@ def opensees_girder(ctx: Context) -> Outcome:
     deck = require("vbi_backends.bridges.deck")
     presets = require("vbi_backends.bridges.presets")
     frame = require("vbi_backends.bridges.frame")
-    rows, diffs, signs = [], {}, {}
-    for label, off in (("composite (offset 0.853 m)", None), ("no offset (e = 0)", 0.0)):
+    rows, diffs, signs, freqs = [], {}, {}, {}
+    cases = [("composite 40 x 16", (40, 16), None), ("composite 80 x 32", (80, 32), None),
+             ("no offset (e = 0) 40 x 16", (40, 16), 0.0)]
+    for label, mesh, off in cases:
         if off is None:
-            br = presets.girder_bridge(mass="lumped")
+            br = presets.girder_bridge(mesh=mesh, mass="lumped")
         else:
             br = deck.girder_deck(
                 spans=[25.0], width=9.6, n_girders=4, girder=presets.AASHTO_TYPE_IV,
                 deck_thickness=0.22, girder_offset=1e-9, E=3.0e10, nu=0.2, density=2500.0,
-                mesh=(40, 16), mass="lumped",
+                mesh=mesh, mass="lumped",
                 diaphragm=frame.FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0))
         theirs = _opensees_girder_frequencies(br)
         ours = br.eigen(6)[0]
         d = np.abs(ours / theirs - 1)
-        diffs[label] = d
-        signs[label] = np.sign(ours - theirs)
+        diffs[label], signs[label], freqs[label] = d, np.sign(ours - theirs), (ours, theirs)
         for kk in range(6):
             rows.append([label, kk + 1, theirs[kk], ours[kk], d[kk]])
     fig, ax = plt.subplots(figsize=(5.5, 3))
@@ -367,23 +369,32 @@ def opensees_girder(ctx: Context) -> Outcome:
     ax.set_ylabel("|f / f_OpenSees - 1|, %")
     ax.legend(fontsize=7)
     fname = ctx.savefig(fig, "opensees_girder_deck")
-    comp = diffs["composite (offset 0.853 m)"]
-    sign = signs["composite (offset 0.853 m)"]
+    comp = diffs["composite 80 x 32"]
+    sign = signs["composite 80 x 32"]
     bad = ", ".join(str(k + 1) for k in np.flatnonzero(comp > 0.02))
+    (o1, t1), (o2, t2) = freqs["composite 40 x 16"], freqs["composite 80 x 32"]
+    k = int(np.argmax(comp))
+    ch_t, ch_o = abs(t2[k] / t1[k] - 1), abs(o2[k] / o1[k] - 1)
+    refine = (f"under refinement 40 x 16 -> 80 x 32, OpenSees' mode {k + 1} moves "
+              f"{t1[k]:.3f} -> {t2[k]:.3f} Hz ({100 * (t2[k] / t1[k] - 1):+.1f} %) while ours "
+              f"moves {o1[k]:.3f} -> {o2[k]:.3f} Hz ({100 * (o2[k] / o1[k] - 1):+.1f} %)")
+    if ch_t > 0.02 and ch_t > 3 * ch_o:
+        refine += (": the OpenSees model is not mesh-converged in this mode (consistent with "
+                   "locking of its fully integrated drilling term, see docs/fem.md), so it is "
+                   "not yet a valid reference there; a finer OpenSees mesh or another code "
+                   "is needed to close this case")
     return Outcome(error=float(comp.max()), tolerance=0.02,
-                   error_label="max relative frequency difference, composite deck, 6 modes",
+                   error_label="max relative frequency difference, composite deck on the "
+                   "80 x 32 mesh, 6 modes",
                    tolerance_source="1 % for the shell discretisation (opensees-deck: < 0.7 % "
                    "at this element size) + 1 % for mass-lumping details (our lumped frame "
                    "mass has torsional inertia, ~1.5 % of the deck's torsional inertia)",
                    figure=fname,
-                   notes=[f"bending mode 1 differs by {100 * comp[0]:.2f} %; the largest "
-                          f"difference is mode {int(np.argmax(comp)) + 1} "
-                          f"({100 * comp.max():.1f} %, ours "
-                          f"{'lower' if sign[int(np.argmax(comp))] < 0 else 'higher'}); "
-                          f"modes above the tolerance: {bad or 'none'}; without offsets the "
-                          f"largest difference is {100 * diffs['no offset (e = 0)'].max():.1f}"
-                          " %. Possible causes of differences, NOT tested here: the shells' "
-                          "drilling stiffness (loaded by the offset girders through the deck "
-                          "rotations) and the frames' lumped rotary / torsional inertia."],
+                   notes=[f"80 x 32 mesh: bending mode 1 differs by {100 * comp[0]:.2f} %; "
+                          f"the largest difference is mode {k + 1} ({100 * comp.max():.1f} %, "
+                          f"ours {'lower' if sign[k] < 0 else 'higher'}); modes above the "
+                          f"tolerance: {bad or 'none'}; without offsets (40 x 16) the largest "
+                          f"difference is {100 * diffs['no offset (e = 0) 40 x 16'].max():.1f}"
+                          " %", refine],
                    tables=[md_table(["model", "mode", "OpenSees (Hz)", "ours (Hz)",
                                      "rel. difference"], rows)])
