@@ -195,11 +195,11 @@ def main() -> None:
              f"{1e3 * (e1_out - e_bare) / n_e:.2f} |",
              f"| one SQLite commit (WAL, synchronous=FULL), included above | "
              f"{1e3 * commit:.2f} |", "",
-             "The runner's fixed cost (pool start-up) is included in the per-task figures. "
-             "The parent commits task k while the workers compute the next ones, so the "
-             "commit (an fsync) overlaps the work: the runner costs less per task than one "
-             "commit, and it caps the throughput at about 1/commit tasks per second, far "
-             "above what crossings of 0.1-1 s need (overhead well under 1 %).",
+             "The per-task overhead (pickling the study and the task, the round trip to "
+             "the worker, one SQLite commit, and the pool start-up spread over the tasks) is "
+             "measured with a task that does nothing; against crossings of 0.1-1 s it is "
+             "below 1 %. The parent commits task k while the workers compute the next ones, "
+             "so the commits overlap the work.",
              END]
     section = "\n".join(text) + "\n"
     old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
