@@ -189,3 +189,21 @@ def test_slab_deck_study_identical_for_1_and_2_workers(tmp_path):
     assert r1.n_ok == r2.n_ok == 4
     assert (tmp_path / "w1" / "metrics.csv").read_bytes() == \
         (tmp_path / "w2" / "metrics.csv").read_bytes()
+
+
+def test_pool_survives_numba_threads_started_in_the_parent(tmp_path):
+    # numba's parallel thread pool does not survive fork(): once the parent has run a
+    # parallel kernel (here a randomization surface), forked workers that generate
+    # "surface" roads used to crash; the runner then starts its pool by forkserver.
+    from vbi_backends.study.runner import _numba_threads_started, _start_method
+
+    rs.surface_at(rs.ISO8608("C"), np.linspace(0.0, 5.0, 20), np.array([-0.9, 0.9]), seed=3)
+    assert _numba_threads_started()
+    assert _start_method(None) in (None, "forkserver")  # never "fork" now
+    assert _start_method("spawn") == "spawn"  # an explicit choice is kept
+    d = copy.deepcopy(REAL)
+    d["study"]["samples"] = 1
+    d["grid"] = {"speeds": [20.0], "descriptions": ["surface"], "backends": ["planar"]}
+    st = Study.from_dict(d)
+    r = run_study(st, tmp_path / "w2", workers=2, progress=False, figures=False)
+    assert r.n_ok == st.n_tasks == 1

@@ -235,8 +235,33 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def _numba_threads_started() -> bool:
+    """Whether this process has launched numba's parallel thread pool (not fork-safe)."""
+    try:
+        from numba.np.ufunc import parallel
+    except Exception:  # pragma: no cover - numba internals moved
+        return False
+    return bool(getattr(parallel, "_is_initialized", False))
+
+
+def _start_method(mp_context: str | None) -> str | None:
+    """The start method of the default pool.
+
+    The platform default (``fork`` on Linux) is kept unless this process has
+    already run a numba ``parallel=True`` kernel (e.g. a 2D road surface was
+    generated before the study): numba's thread pool does not survive
+    ``fork``, so the workers would crash; ``forkserver`` is used instead.
+    """
+    if mp_context is not None:
+        return mp_context
+    if multiprocessing.get_start_method(allow_none=False) == "fork" and _numba_threads_started():
+        return "forkserver"
+    return None
+
+
 def _make_pool(workers: int, mp_context: str | None) -> ProcessPoolExecutor:
-    ctx = multiprocessing.get_context(mp_context) if mp_context else None
+    method = _start_method(mp_context)
+    ctx = multiprocessing.get_context(method) if method else None
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
 
 
@@ -310,9 +335,11 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         workers; with an external executor, 4).
     mp_context : str, optional
         Start method of the default pool (default: the platform's, ``"fork"`` on
-        Linux up to Python 3.13). With ``"spawn"``/``"forkserver"`` the calling
-        script needs the ``if __name__ == "__main__":`` guard and ``task_fn`` must
-        be importable. Workers never use the parent's database connection.
+        Linux up to Python 3.13, except ``"forkserver"`` once this process has
+        started numba's parallel threads, which do not survive a fork). With
+        ``"spawn"``/``"forkserver"`` the calling script needs the
+        ``if __name__ == "__main__":`` guard and ``task_fn`` must be importable.
+        Workers never use the parent's database connection.
     write_outputs : bool
         Write ``metrics.csv``, ``summary.csv`` and the report at the end.
     figures : bool
