@@ -20,6 +20,16 @@ from .result import Liftoff, Result
 from .scenario import Bump, Scenario, VehiclePass
 from .scenario_io import load_scenario
 
+
+def __getattr__(name: str):
+    # ``vbi.study`` (the Monte Carlo runner) is imported on first use only.
+    if name == "study":
+        import importlib
+
+        return importlib.import_module(".study", __name__)
+    raise AttributeError(f"module 'vbi_backends' has no attribute {name!r}")
+
+
 __all__ = [
     "Backend",
     "Bump",
@@ -33,5 +43,6 @@ __all__ = [
     "load_scenario",
     "register",
     "simulate",
+    "study",
     "vehicles",
 ]
