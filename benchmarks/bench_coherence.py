@@ -22,30 +22,19 @@ from __future__ import annotations
 
 import os
 import platform
-import re
-import statistics
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import scipy
+from _common import best, replace_section
 
 import roadsurf as rs
 from roadsurf.isotropic import isotropic_spectrum
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
 START, END = "<!-- bench_coherence:start -->", "<!-- bench_coherence:end -->"
-
-
-def best(fn, repeat: int) -> tuple[float, float]:
-    """(best, median) wall time of ``fn()`` over ``repeat`` runs, s."""
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts), statistics.median(ts)
 
 
 def bench_coherence() -> dict:
@@ -120,15 +109,7 @@ sum {g['sum']:.8e} m^2 vs total 2D variance {g['var']:.8e} m^2 (relative differe
 
 
 def write_results(text: str) -> None:
-    if RESULTS.exists():
-        old = RESULTS.read_text()
-    else:
-        old = "# Benchmarks\n\nEach script in `benchmarks/` replaces its own section below.\n"
-    if START in old and END in old:
-        new = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: text, old, flags=re.S)
-    else:
-        new = old.rstrip("\n") + "\n\n" + text + "\n"
-    RESULTS.write_text(new)
+    replace_section(START, END, text, RESULTS)
 
 
 def main() -> int:

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import scipy
 import scipy.linalg as sla
+from _common import replace_section
 
 import vbi_backends as vbi
 
@@ -104,13 +105,7 @@ def banded_solve_cost(br, dt: float, repeat: int = 2000) -> dict:
 
 
 def write_results(text: str) -> None:
-    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmarks\n"
-    block = f"{START}\n{text.rstrip()}\n{END}"
-    if START in old and END in old:
-        new = old[:old.index(START)] + block + old[old.index(END) + len(END):]
-    else:
-        new = old.rstrip() + "\n\n" + block + "\n"
-    RESULTS.write_text(new)
+    replace_section(START, END, f"{START}\n{text.rstrip()}\n{END}", RESULTS)
 
 
 def main() -> None:

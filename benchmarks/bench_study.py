@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _common import replace_section
+
 from vbi_backends.study import Study, StudyStore, TaskOutcome, run_study, synthetic_task
 from vbi_backends.study.runner import task_identity
 from vbi_backends.study.tasks import simulate_task
@@ -202,13 +204,7 @@ def main() -> None:
              "so the commits overlap the work.",
              END]
     section = "\n".join(text) + "\n"
-    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n\n"
-    if BEGIN in old and END in old:
-        head, rest = old.split(BEGIN, 1)
-        new = head + section.rstrip("\n") + rest.split(END, 1)[1]
-    else:
-        new = old.rstrip("\n") + "\n\n" + section
-    RESULTS.write_text(new)
+    replace_section(BEGIN, END, section, RESULTS)
     print(section)
 
 

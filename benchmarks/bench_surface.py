@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import os
 import platform
-import re
 import sys
 import time
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from _common import replace_section
 
 import roadsurf as rs
 from roadsurf.surface import (
@@ -186,12 +186,7 @@ def main():
     b = bench_fft()
     print(b, file=sys.stderr)
     text = section(a, b)
-    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    if START in old and END in old:
-        new = re.sub(re.escape(START) + ".*?" + re.escape(END), lambda _: text, old, flags=re.S)
-    else:
-        new = old.rstrip("\n") + "\n\n" + text + "\n"
-    RESULTS.write_text(new)
+    replace_section(START, END, text, RESULTS)
     print(text)
     print(f"\nwrote {RESULTS}", file=sys.stderr)
 
