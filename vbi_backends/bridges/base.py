@@ -116,12 +116,14 @@ class Bridge:
             Row ``i`` maps the DOF vector to the vertical displacement (m,
             positive up) at point ``i``; points off the deck give zero rows.
         """
-        raise NotImplementedError(f"{type(self).__name__} does not define a deck surface")
+        raise TypeError(f"{type(self).__name__} does not define a deck surface; subclasses "
+                        "of Bridge implement deck_interpolation")
 
     def moment_interpolation(self, x: np.ndarray) -> sp.csr_matrix:
         """Sparse rows mapping the DOF vector to the bending moment (N m, sagging +)
         at sections ``x`` (m), shape (m, n_dof). Optional."""
-        raise NotImplementedError(f"{type(self).__name__} does not provide bending moments")
+        raise TypeError(f"{type(self).__name__} does not provide bending moments "
+                        "(check Bridge.has_moments first)")
 
     @property
     def has_moments(self) -> bool:
