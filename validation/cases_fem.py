@@ -149,8 +149,10 @@ def mesh_convergence(ctx: Context) -> Outcome:
                                                       zip(nel, eb))])
 
 
-def build_opensees_slab(ops, br) -> None:
-    """Build ``br`` (a plate DeckBridge) in OpenSees: node ``1 + j nx + i``, ShellMITC4."""
+def _opensees_shell_mesh(ops, br) -> int:
+    """Create the deck mesh of ``br`` in a new OpenSees model: node ``1 + j nx + i`` at
+    ``(x_i, y_j, 0)``, ShellMITC4 elements with an ElasticMembranePlateSection (tag 1).
+    Returns the next free element tag."""
     m = br.material
     xg, yg = br.x_nodes, br.y_nodes
     nxn = xg.size
@@ -167,6 +169,14 @@ def build_opensees_slab(ops, br) -> None:
             n1 = 1 + j * nxn + i
             ops.element("ShellMITC4", e, n1, n1 + 1, n1 + 1 + nxn, n1 + nxn, 1)
             e += 1
+    return e
+
+
+def build_opensees_slab(ops, br) -> None:
+    """Build ``br`` (a plate DeckBridge) in OpenSees: node ``1 + j nx + i``, ShellMITC4."""
+    _opensees_shell_mesh(ops, br)
+    xg, yg = br.x_nodes, br.y_nodes
+    nxn = xg.size
     ist = {int(np.argmin(np.abs(xg - s))) for s in br.support_stations}
     for j in range(yg.size):
         for i in range(nxn):
@@ -275,19 +285,7 @@ def _opensees_girder_frequencies(br, k: int = 6) -> np.ndarray:
     g, dph, e = m["girder"], m["diaphragm"], float(m["girder_offset"])
     xg, yg = br.x_nodes, br.y_nodes
     nxn = xg.size
-    ops.wipe()
-    ops.model("basic", "-ndm", 3, "-ndf", 6)
-    for j, y in enumerate(yg):
-        for i, x in enumerate(xg):
-            ops.node(1 + j * nxn + i, float(x), float(y), 0.0)
-    ops.section("ElasticMembranePlateSection", 1, m["E"], m["nu"], m["thickness"],
-                m["density"])
-    et = 1
-    for j in range(yg.size - 1):
-        for i in range(nxn - 1):
-            n1 = 1 + j * nxn + i
-            ops.element("ShellMITC4", et, n1, n1 + 1, n1 + 1 + nxn, n1 + nxn, 1)
-            et += 1
+    et = _opensees_shell_mesh(ops, br)
     ops.geomTransf("Linear", 1, 0.0, 0.0, 1.0)
     below: set[int] = set()
 
