@@ -172,19 +172,9 @@ def _figures(study: Study, rows: Sequence[dict[str, Any]], summary: list[dict[st
                 for d, c in zip(study.descriptions, cols):
                     if d == study.reference:
                         continue
-                    s = [r for r in summary if r["metric"] == m and r["backend"] == b
-                         and r["description"] == d]
-                    vs = np.array([r["speed"] for r in s])
-                    mu = np.array([r["diff_mean"] for r in s])
-                    err = np.array([[r["diff_mean"] - r["diff_low"] for r in s],
-                                    [r["diff_high"] - r["diff_mean"] for r in s]])
-                    ax.errorbar(vs, mu, yerr=err, fmt="o-", color=c, capsize=3, ms=4,
-                                label=f"{d} - {study.reference}")
-                ax.axhline(0.0, color="k", lw=0.8)
-                ax.set(title=f"backend: {b}", xlabel="speed (m/s)",
-                       ylabel=f"paired difference of {m}")
-                ax.grid(alpha=0.3)
-                ax.legend(fontsize=8)
+                    _paired_errorbar(ax, summary, m, b, d, "diff", c,
+                                     f"{d} - {study.reference}")
+                _paired_axes(ax, f"backend: {b}", m)
             fig.suptitle(f"paired difference vs '{study.reference}' with "
                          f"{study.confidence:.0%} confidence interval")
             out["fig_paired"] = _save(fig, figdir / "paired_differences.png")
@@ -198,19 +188,8 @@ def _figures(study: Study, rows: Sequence[dict[str, Any]], summary: list[dict[st
                 for b, c in zip(study.backends, cols):
                     if b == rb:
                         continue
-                    s = [r for r in summary if r["metric"] == m and r["backend"] == b
-                         and r["description"] == d]
-                    vs = np.array([r["speed"] for r in s])
-                    mu = np.array([r["bdiff_mean"] for r in s])
-                    err = np.array([[r["bdiff_mean"] - r["bdiff_low"] for r in s],
-                                    [r["bdiff_high"] - r["bdiff_mean"] for r in s]])
-                    ax.errorbar(vs, mu, yerr=err, fmt="o-", color=c, capsize=3, ms=4,
-                                label=f"{b} - {rb}")
-                ax.axhline(0.0, color="k", lw=0.8)
-                ax.set(title=f"road: {d}", xlabel="speed (m/s)",
-                       ylabel=f"paired difference of {m}")
-                ax.grid(alpha=0.3)
-                ax.legend(fontsize=8)
+                    _paired_errorbar(ax, summary, m, b, d, "bdiff", c, f"{b} - {rb}")
+                _paired_axes(ax, f"road: {d}", m)
             fig.suptitle(f"model fidelity: paired difference vs backend '{rb}' with "
                          f"{study.confidence:.0%} confidence interval")
             out["fig_backends_paired"] = _save(fig, figdir / "backend_differences.png")
@@ -332,3 +311,25 @@ def _diff(r: dict[str, Any], prefix: str, is_reference: bool) -> tuple[str, str]
 
 def _kv(d: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v!r}" for k, v in d.items())
+
+
+def _paired_errorbar(ax: Any, summary: list[dict], metric: str, backend: str,
+                     description: str, prefix: str, color: Any, label: str) -> None:
+    """Paired difference vs speed with its confidence interval, for one summary cell
+    series; ``prefix`` is ``"diff"`` (vs the reference description) or ``"bdiff"``
+    (vs the reference backend)."""
+    s = [r for r in summary if r["metric"] == metric and r["backend"] == backend
+         and r["description"] == description]
+    vs = np.array([r["speed"] for r in s])
+    mu = np.array([r[f"{prefix}_mean"] for r in s])
+    err = np.array([[r[f"{prefix}_mean"] - r[f"{prefix}_low"] for r in s],
+                    [r[f"{prefix}_high"] - r[f"{prefix}_mean"] for r in s]])
+    ax.errorbar(vs, mu, yerr=err, fmt="o-", color=color, capsize=3, ms=4, label=label)
+
+
+def _paired_axes(ax: Any, title: str, metric: str) -> None:
+    """Zero line, labels, grid and legend of a paired-difference panel."""
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set(title=title, xlabel="speed (m/s)", ylabel=f"paired difference of {metric}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
