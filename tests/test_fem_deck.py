@@ -12,7 +12,7 @@ import scipy.sparse as sp
 from vbi_backends.bridges.deck import girder_deck, slab
 from vbi_backends.bridges.frame import FrameSection
 from vbi_backends.bridges.matrices import from_matrices
-from vbi_backends.bridges.presets import continuous_slab, girder_bridge
+from vbi_backends.bridges.presets import AASHTO_TYPE_IV, continuous_slab, girder_bridge
 
 GIRDER = FrameSection.rectangle(0.5, 1.2, E=3.5e10, density=2500.0)
 
@@ -62,7 +62,7 @@ def test_rayleigh_damping_targets():
 
 
 @pytest.mark.parametrize("factory, f_doc", [
-    (girder_bridge, [4.838, 5.745, 9.225]),
+    (girder_bridge, [4.838, 5.749, 9.251]),
     (continuous_slab, [4.596, 7.536, 9.046]),
 ])
 def test_presets_documented_frequencies(factory, f_doc):
@@ -197,9 +197,55 @@ def test_girder_deck_bad_input():
 
 def test_girder_bridge_torsion_mode_mesh_converged():
     # the torsional mode of the composite deck (girders on rigid offsets) converges under
-    # mesh refinement (h^2: 20 x 8 -> 40 x 16 changes it by 0.2 %, 80 x 32 gives 5.735 Hz);
-    # a drilling stiffness that locks (fully integrated Hughes-Brezzi, as OpenSees'
-    # ShellMITC4) would make it mesh-dependent (6.64 -> 6.26 Hz from 40 x 16 to 80 x 32)
+    # mesh refinement (20 x 8 -> 40 x 16 changes the first 3 modes by < 1.3 %, 80 x 32
+    # gives 5.739 Hz); a drilling stiffness that locks (fully integrated Hughes-Brezzi,
+    # as OpenSees' ShellMITC4) is mesh-dependent (6.62 -> 6.26 Hz, 40 x 16 -> 80 x 32)
     f_coarse = girder_bridge(mesh=(20, 8)).eigen(3)[0]
     f_fine = girder_bridge(mesh=(40, 16)).eigen(3)[0]
-    assert np.all(np.abs(f_coarse / f_fine - 1) < 0.01)
+    assert np.all(np.abs(f_coarse / f_fine - 1) < 0.015)
+    kw = dict(spans=[25.0], width=9.6, n_girders=4, girder=GIRDER, deck_thickness=0.22,
+              girder_offset=0.85)
+    f40 = girder_deck(**kw, mesh=(40, 16), drilling="hughes-brezzi-2x2").eigen(2)[0]
+    f20 = girder_deck(**kw, mesh=(20, 8), drilling="hughes-brezzi-2x2").eigen(2)[0]
+    d40 = girder_deck(**kw, mesh=(40, 16)).eigen(2)[0]
+    assert f40[1] > 1.05 * d40[1] and abs(f20[1] / f40[1] - 1) > 0.015
+
+
+def _drilling_energy(br, k):
+    f, phi = br.eigen(k)
+    nodes = np.arange(br.x_nodes.size * br.y_nodes.size)
+    d = br.mesh_dof(nodes, 5)
+    return f, (phi * (br.M @ phi))[d[d >= 0]].sum(axis=0)
+
+
+def test_no_spurious_drilling_modes_on_fine_meshes():
+    # with the drilling rotation free of the membrane ("stabiliser"), smooth theta_z
+    # fields cost ~h^2 and pure-theta_z modes fall into the structural band as the mesh
+    # is refined (17.9 Hz on 100 x 40); the default (Hughes-Brezzi) keeps them out
+    f, ez = _drilling_energy(girder_bridge(mesh=(100, 40), mass="lumped"), 6)
+    assert ez.max() < 1e-2 and f[0] == pytest.approx(4.838, abs=2e-3)
+    fs, ezs = _drilling_energy(girder_deck(
+        spans=[25.0], width=9.6, n_girders=4, girder=AASHTO_TYPE_IV, deck_thickness=0.22,
+        girder_offset=0.853, E=3.0e10, mesh=(100, 40), mass="lumped", drilling="stabiliser",
+        diaphragm=FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0)), 6)
+    assert ezs.max() > 0.5 and fs[ezs.argmax()] < 25.0
+
+
+def test_rotary_inertia_flag_keeps_offset_lever_arm():
+    # rotary_inertia=False removes the shells' and frames' own rotary inertia only: the
+    # total translational mass is unchanged, and the girder mass still acts at its
+    # offset (the torsional inertia about the deck axis stays > 0)
+    kw = dict(spans=[20.0], width=8.0, n_girders=2, girder=GIRDER, deck_thickness=0.2,
+              girder_offset=0.7, mesh=(10, 4), mass="lumped")
+    a, b = girder_deck(**kw), girder_deck(**kw, rotary_inertia=False)
+    nodes = np.arange(a.x_nodes.size * a.y_nodes.size)
+    for loc in (0, 2):
+        d = a.mesh_dof(nodes, loc)
+        ones = np.where(np.isin(np.arange(a.n_dof), d[d >= 0]), 1.0, 0.0)
+        assert ones @ (b.M @ ones) == pytest.approx(ones @ (a.M @ ones), rel=1e-12)
+    d = a.mesh_dof(nodes, 3)
+    d = d[d >= 0]
+    assert np.all(b.M.diagonal()[d] <= a.M.diagonal()[d]) and b.M.diagonal()[d].sum() > 0
+    assert b.M.diagonal()[d].sum() < a.M.diagonal()[d].sum()
+    with pytest.raises(ValueError, match="drilling"):
+        girder_deck(**kw, drilling="allman")

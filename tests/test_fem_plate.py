@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from vbi_backends.bridges import plate
 from vbi_backends.bridges.deck import slab
 from vbi_backends.bridges.frame import FrameSection, frame3d
 from vbi_backends.bridges.plate import MITC4, Q4Membrane, bending_rigidity, flat_shell
@@ -111,6 +112,55 @@ def test_element_rigid_body_modes():
     u = np.zeros(24)
     u[0::6], u[1::6], u[5::6] = -xy[0, :, 1], xy[0, :, 0], 1.0
     assert abs(u @ ke[0] @ u) < 1e-9 * np.abs(ke).max()
+
+
+@pytest.mark.parametrize("model", plate.DRILLING_MODELS)
+def test_drilling_rigid_motions_and_rank(model):
+    xy = np.array([[[0.0, 0.0], [1.3, 0.1], [1.2, 0.9], [-0.1, 1.0]]])   # distorted quad
+    k = plate.drilling_stiffness(xy, 1e10, 0.2, model)[0]             # DOFs (u, v, tz) x 4
+    assert np.allclose(k, k.T) and np.linalg.eigvalsh(k).min() > -1e-9 * np.abs(k).max()
+    rigid = np.zeros((3, 12))
+    rigid[0, 0::3] = rigid[1, 1::3] = 1.0                             # translations
+    rigid[2, 0::3], rigid[2, 1::3], rigid[2, 2::3] = -xy[0, :, 1], xy[0, :, 0], 1.0
+    assert np.abs(rigid @ k @ rigid.T).max() < 1e-9 * np.abs(k).max()
+    # theta_z alone (u = v = 0): the stabiliser sees the 3 non-constant patterns, the
+    # one-point penalty the element mean, the 2 x 2 penalty all 4 patterns
+    lam = np.linalg.eigvalsh(k[2::3, 2::3])
+    rank = int(np.sum(lam > 1e-9 * lam.max()))
+    assert rank == {"stabiliser": 3, "hughes-brezzi": 4, "hughes-brezzi-2x2": 4}[model]
+
+
+def test_drilling_bad_model():
+    xy = np.array([[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]])
+    with pytest.raises(ValueError, match="drilling"):
+        plate.drilling_stiffness(xy, 1e10, 0.2, "allman")
+
+
+@pytest.mark.parametrize("model", ["hughes-brezzi", "stabiliser"])
+def test_drilling_checkerboard_mode_closed_form(model):
+    # On a mesh of flat shells the nodal theta_z checkerboard (+1/-1) has zero element
+    # mean and no in-plane motion, so only the stabiliser DF G t A (I - 11^T/4) acts:
+    # K c = DF G t (sum A) c and M c = rho t^3/12 (sum A / 4) c at every node, the
+    # eigenvalue omega^2 = 48 DF G / (rho t^2) exactly, whatever the mesh (the lowest
+    # spurious drilling mode of a deck with the default drilling, documented in fem.md).
+    nx, ny, t, G = 5, 3, 0.22, E / (2 * (1 + NU))
+    xs, ys = np.linspace(0, 2.5, nx + 1), np.linspace(0, 1.2, ny + 1) ** 1.3
+    quads = np.array([[j * (nx + 1) + i, j * (nx + 1) + i + 1, (j + 1) * (nx + 1) + i + 1,
+                       (j + 1) * (nx + 1) + i] for j in range(ny) for i in range(nx)])
+    X, Y = np.meshgrid(xs, ys)
+    xy = np.stack([X.ravel(), Y.ravel()], axis=1)[quads]
+    ke, me = flat_shell(xy, E, NU, t, RHO, lumped=True, drilling=model)
+    n = (nx + 1) * (ny + 1)
+    K, M = np.zeros((6 * n, 6 * n)), np.zeros((6 * n, 6 * n))
+    dofs = (6 * quads[:, :, None] + np.arange(6)).reshape(-1, 24)
+    for d, k, m in zip(dofs, ke, me):
+        K[np.ix_(d, d)] += k
+        M[np.ix_(d, d)] += m
+    c = np.zeros(6 * n)
+    ii, jj = np.meshgrid(np.arange(nx + 1), np.arange(ny + 1))
+    c[5::6] = (-1.0) ** (ii + jj).ravel()
+    lam = 48 * plate.DRILL_FACTOR * G / (RHO * t**2)
+    assert np.allclose(K @ c, lam * (M @ c), rtol=0, atol=1e-10 * np.abs(K @ c).max())
 
 
 def test_element_mass_total():

@@ -149,10 +149,10 @@ def mesh_convergence(ctx: Context) -> Outcome:
                                                       zip(nel, eb))])
 
 
-def _opensees_shell_mesh(ops, br) -> int:
+def _opensees_shell_mesh(ops, br, element: str = "ShellMITC4") -> int:
     """Create the deck mesh of ``br`` in a new OpenSees model: node ``1 + j nx + i`` at
-    ``(x_i, y_j, 0)``, ShellMITC4 elements with an ElasticMembranePlateSection (tag 1).
-    Returns the next free element tag."""
+    ``(x_i, y_j, 0)``, ``element`` shells (ShellMITC4 or ShellDKGQ) with an
+    ElasticMembranePlateSection (tag 1). Returns the next free element tag."""
     m = br.material
     xg, yg = br.x_nodes, br.y_nodes
     nxn = xg.size
@@ -167,7 +167,7 @@ def _opensees_shell_mesh(ops, br) -> int:
     for j in range(yg.size - 1):
         for i in range(nxn - 1):
             n1 = 1 + j * nxn + i
-            ops.element("ShellMITC4", e, n1, n1 + 1, n1 + 1 + nxn, n1 + nxn, 1)
+            ops.element(element, e, n1, n1 + 1, n1 + 1 + nxn, n1 + nxn, 1)
             e += 1
     return e
 
@@ -262,15 +262,16 @@ def opensees_deck(ctx: Context) -> Outcome:
                                     rows)],
                    notes=["default preset mesh (50 x 10, consistent mass) frequencies: "
                           + ", ".join(f"{v:.3f}" for v in f_dflt) + " Hz",
-                          "girder_bridge preset not compared with OpenSees (shell + offset "
-                          "frame girders not built in OpenSees here)"],
+                          "the girder_bridge preset is compared with OpenSees in "
+                          "opensees-girder-deck"],
                    data={"f_default": f_dflt.tolist()})
 
 
-def _opensees_girder_frequencies(br, k: int = 6) -> np.ndarray:
+def _opensees_girder_frequencies(br, k: int = 6, element: str = "ShellMITC4") -> np.ndarray:
     """A girder deck (``girder_deck``, lumped mass) in OpenSees.
 
-    Deck: ShellMITC4 + ElasticMembranePlateSection on the same mesh (6 DOFs per node).
+    Deck: ``element`` (ShellMITC4 or ShellDKGQ) + ElasticMembranePlateSection on the same
+    mesh (6 DOFs per node).
     Girders and diaphragms: ``elasticBeamColumn`` (Euler-Bernoulli, lumped translational
     mass) between girder nodes ``e`` below the deck nodes, each tied to its deck node by a
     ``rigidLink beam`` (so the girder mass sits at the girder, as in our offset frames).
@@ -285,7 +286,7 @@ def _opensees_girder_frequencies(br, k: int = 6) -> np.ndarray:
     g, dph, e = m["girder"], m["diaphragm"], float(m["girder_offset"])
     xg, yg = br.x_nodes, br.y_nodes
     nxn = xg.size
-    et = _opensees_shell_mesh(ops, br)
+    et = _opensees_shell_mesh(ops, br, element)
     ops.geomTransf("Linear", 1, 0.0, 0.0, 1.0)
     below: set[int] = set()
 
@@ -331,68 +332,90 @@ def _opensees_girder_frequencies(br, k: int = 6) -> np.ndarray:
 @case("opensees-girder-deck", "Bridge finite elements",
       "Composite girder deck vs OpenSees (first 6 modes)",
       "preset `girder_bridge` geometry (25 m, 4 AASHTO IV girders, 0.22 m deck, diaphragms) "
-      "on its default 40 x 16 mesh and on 80 x 32, lumped mass; also without the girder "
-      "offsets (e = 0)",
-      "the same mesh in OpenSees: ShellMITC4 deck, elasticBeamColumn girders on rigidLink "
-      "beam offsets")
+      "on 40 x 16 and 80 x 32 meshes, lumped mass without rotary inertia (as OpenSees): "
+      "(a) our shell with OpenSees' drilling formulation (`drilling=\"hughes-brezzi-2x2\"`) "
+      "vs OpenSees ShellMITC4, the same formulation; (b) our default drilling "
+      "(one-point Hughes-Brezzi) vs OpenSees ShellDKGQ, a different shell",
+      "the same meshes in OpenSees: ShellMITC4 or ShellDKGQ deck, elasticBeamColumn girders "
+      "and diaphragms on rigidLink beam offsets")
 def opensees_girder(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 
     deck = require("vbi_backends.bridges.deck")
     presets = require("vbi_backends.bridges.presets")
     frame = require("vbi_backends.bridges.frame")
-    rows, diffs, signs, freqs = [], {}, {}, {}
-    cases = [("composite 40 x 16", (40, 16), None), ("composite 80 x 32", (80, 32), None),
-             ("no offset (e = 0) 40 x 16", (40, 16), 0.0)]
-    for label, mesh, off in cases:
-        if off is None:
-            br = presets.girder_bridge(mesh=mesh, mass="lumped")
-        else:
-            br = deck.girder_deck(
-                spans=[25.0], width=9.6, n_girders=4, girder=presets.AASHTO_TYPE_IV,
-                deck_thickness=0.22, girder_offset=1e-9, E=3.0e10, nu=0.2, density=2500.0,
-                mesh=mesh, mass="lumped",
-                diaphragm=frame.FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0))
-        theirs = _opensees_girder_frequencies(br)
-        ours = br.eigen(6)[0]
-        d = np.abs(ours / theirs - 1)
-        diffs[label], signs[label], freqs[label] = d, np.sign(ours - theirs), (ours, theirs)
-        for kk in range(6):
-            rows.append([label, kk + 1, theirs[kk], ours[kk], d[kk]])
+    meshes = [(40, 16), (80, 32)]
+
+    def ours(mesh, drilling, rotary=False):
+        return deck.girder_deck(
+            spans=[25.0], width=9.6, n_girders=4, girder=presets.AASHTO_TYPE_IV,
+            deck_thickness=0.22, girder_offset=(54 - 24.73) * presets.IN + 0.11, E=3.0e10,
+            nu=0.2, density=2500.0, mesh=mesh, mass="lumped", drilling=drilling,
+            rotary_inertia=rotary,
+            diaphragm=frame.FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0))
+
+    rows, fa, fb = [], {}, {}
+    for mesh in meshes:
+        b2 = ours(mesh, "hughes-brezzi-2x2")
+        fa[mesh] = (b2.eigen(6)[0], _opensees_girder_frequencies(b2, element="ShellMITC4"))
+        b1 = ours(mesh, "hughes-brezzi")
+        fb[mesh] = (b1.eigen(6)[0], _opensees_girder_frequencies(b1, element="ShellDKGQ"))
+    da = {m: np.abs(o / t - 1) for m, (o, t) in fa.items()}
+    db = {m: np.abs(o / t - 1) for m, (o, t) in fb.items()}
+    coarse, fine = meshes
+    # (a) one formulation in two codes: their difference must shrink under refinement at
+    # least at first order, i.e. halve when h halves (+1e-4 eigen-solver allowance). Not
+    # the 3x of opensees-deck: the 2 x 2 drilling term locks, so neither code is in the
+    # asymptotic h^2 range on these meshes (its torsion mode still moves 6 % per halving)
+    tol_a = da[coarse] / 2 + 1e-4
+    ratio_a = float(np.max(da[fine] / tol_a))
+    # (b) two different shells: both discretisation errors, 1 % at this element size
+    # (opensees-deck: < 0.7 % on the slab at 0.25 m elements)
+    ratio_b = float(np.max(db[fine]) / 0.01)
+    f_rot = ours(fine, "hughes-brezzi", rotary=True).eigen(6)[0]
+    rot_effect = np.abs(f_rot / fb[fine][0] - 1)
+    for label, f, d in (("(a) 2x2 drilling vs ShellMITC4", fa, da),
+                        ("(b) default drilling vs ShellDKGQ", fb, db)):
+        for m in meshes:
+            for kk in range(6):
+                rows.append([label, f"{m[0]} x {m[1]}", kk + 1, f[m][1][kk], f[m][0][kk],
+                             d[m][kk]])
     fig, ax = plt.subplots(figsize=(5.5, 3))
-    for label, d in diffs.items():
-        ax.plot(np.arange(1, 7), 100 * d, "o-", label=label)
-    ax.axhline(2.0, color="k", ls="--", lw=0.8, label="tolerance")
+    for label, d, mk in (("(a) same formulation", da, "o"), ("(b) other shell", db, "s")):
+        for m, ls in zip(meshes, ("--", "-")):
+            ax.plot(np.arange(1, 7), 100 * d[m], marker=mk, ls=ls,
+                    label=f"{label}, {m[0]} x {m[1]}")
+    ax.plot(np.arange(1, 7), 100 * tol_a, "k:", lw=0.8, label="tolerance (a), fine mesh")
+    ax.axhline(1.0, color="k", ls="--", lw=0.8, label="tolerance (b)")
+    ax.set_yscale("log")
     ax.set_xlabel("mode")
     ax.set_ylabel("|f / f_OpenSees - 1|, %")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     fname = ctx.savefig(fig, "opensees_girder_deck")
-    comp = diffs["composite 80 x 32"]
-    sign = signs["composite 80 x 32"]
-    bad = ", ".join(str(k + 1) for k in np.flatnonzero(comp > 0.02))
-    (o1, t1), (o2, t2) = freqs["composite 40 x 16"], freqs["composite 80 x 32"]
-    k = int(np.argmax(comp))
-    ch_t, ch_o = abs(t2[k] / t1[k] - 1), abs(o2[k] / o1[k] - 1)
-    refine = (f"under refinement 40 x 16 -> 80 x 32, OpenSees' mode {k + 1} moves "
-              f"{t1[k]:.3f} -> {t2[k]:.3f} Hz ({100 * (t2[k] / t1[k] - 1):+.1f} %) while ours "
-              f"moves {o1[k]:.3f} -> {o2[k]:.3f} Hz ({100 * (o2[k] / o1[k] - 1):+.1f} %)")
-    if ch_t > 0.02 and ch_t > 3 * ch_o:
-        refine += (": the OpenSees model is not mesh-converged in this mode (consistent with "
-                   "locking of its fully integrated drilling term, see docs/fem.md), so it is "
-                   "not yet a valid reference there; a finer OpenSees mesh or another code "
-                   "is needed to close this case")
-    return Outcome(error=float(comp.max()), tolerance=0.02,
-                   error_label="max relative frequency difference, composite deck on the "
-                   "80 x 32 mesh, 6 modes",
-                   tolerance_source="1 % for the shell discretisation (opensees-deck: < 0.7 % "
-                   "at this element size) + 1 % for mass-lumping details (our lumped frame "
-                   "mass has torsional inertia, ~1.5 % of the deck's torsional inertia)",
+    lock = fa[coarse][1][1], fa[fine][1][1]
+    return Outcome(error=max(ratio_a, ratio_b), tolerance=1.0,
+                   error_label="max of (a) fine-mesh difference / tolerance (a) and "
+                   "(b) fine-mesh difference / 1 %, over 6 modes",
+                   tolerance_source="(a) the difference of two discretisations of one "
+                   "formulation must at least halve when h halves (d_coarse / 2 + 1e-4; "
+                   "first order, not the 3x of opensees-deck, because the locking 2 x 2 "
+                   "drilling term keeps both codes out of the asymptotic h^2 range); "
+                   "(b) 1 % for two different shell discretisations at this element size "
+                   "(opensees-deck: < 0.7 %)",
                    figure=fname,
-                   notes=[f"80 x 32 mesh: bending mode 1 differs by {100 * comp[0]:.2f} %; "
-                          f"the largest difference is mode {k + 1} ({100 * comp.max():.1f} %, "
-                          f"ours {'lower' if sign[k] < 0 else 'higher'}); modes above the "
-                          f"tolerance: {bad or 'none'}; without offsets (40 x 16) the largest "
-                          f"difference is {100 * diffs['no offset (e = 0) 40 x 16'].max():.1f}"
-                          " %", refine],
-                   tables=[md_table(["model", "mode", "OpenSees (Hz)", "ours (Hz)",
-                                     "rel. difference"], rows)])
+                   notes=[f"(a) max difference {100 * da[coarse].max():.2f} % ({coarse[0]} x "
+                          f"{coarse[1]}) -> {100 * da[fine].max():.2f} % ({fine[0]} x "
+                          f"{fine[1]}); (b) max difference {100 * db[fine].max():.2f} % on "
+                          f"{fine[0]} x {fine[1]}",
+                          f"the 2 x 2 drilling term locks: OpenSees ShellMITC4's first torsion "
+                          f"mode is {lock[0]:.3f} Hz on {coarse[0]} x {coarse[1]} and "
+                          f"{lock[1]:.3f} Hz on {fine[0]} x {fine[1]} vs {fb[fine][0][1]:.3f} Hz "
+                          "with the one-point term (docs/fem.md: mesh study to 160 x 64)",
+                          "our frames' torsional inertia rho (Iy + Iz), which OpenSees' "
+                          "elasticBeamColumn lacks, changes modes 1-6 by "
+                          + ", ".join(f"{100 * v:.2f}" for v in rot_effect)
+                          + " % (the presets keep it)"],
+                   tables=[md_table(["comparison", "mesh", "mode", "OpenSees (Hz)", "ours (Hz)",
+                                     "rel. difference"], rows)],
+                   data={"da": {str(k): v.tolist() for k, v in da.items()},
+                         "db": {str(k): v.tolist() for k, v in db.items()}})

@@ -41,7 +41,7 @@ from roadsurf._validation import check_in, check_positive
 
 from .base import Bridge
 from .frame import FrameSection, frame3d, frame_section_rows
-from .plate import MITC4, _plane_stress, flat_shell
+from .plate import DRILLING_MODELS, MITC4, _plane_stress, flat_shell
 
 __all__ = ["DeckBridge", "girder_deck", "slab"]
 
@@ -439,7 +439,8 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
                 nu: float = 0.2, density: float = 2500.0, mesh: tuple[int, int] = (24, 8),
                 diaphragm: FrameSection | None = None, bearing_stiffness: float | None = None,
                 mass: str = "consistent", damping: float = 0.0,
-                damping_modes: tuple[int, int] = (1, 2), name: str | None = None
+                damping_modes: tuple[int, int] = (1, 2), name: str | None = None,
+                drilling: str = "hughes-brezzi", rotary_inertia: bool = True
                 ) -> DeckBridge:
     """Flat-shell deck on frame girders (composite through rigid offsets).
 
@@ -475,6 +476,17 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
         (statically determinate in plan).
     mass, damping, damping_modes, name
         As in :func:`slab`.
+    drilling : {"hughes-brezzi", "hughes-brezzi-2x2", "stabiliser"}
+        Drilling formulation of the shells
+        (:func:`~vbi_backends.bridges.plate.drilling_stiffness`). The default ties
+        ``theta_z`` (hence the girders' rotation in plan) to the deck's in-plane
+        rotation without locking; ``"hughes-brezzi-2x2"`` reproduces OpenSees'
+        ``ShellMITC4``.
+    rotary_inertia : bool
+        Keep the rotary inertia of the shells and the torsional inertia of the
+        frames (default). False keeps translational masses only (the offsets still
+        give the girder mass its lever arm), as in codes whose shells and beams
+        carry no rotational mass (OpenSees); for code-to-code comparisons.
 
     Returns
     -------
@@ -497,6 +509,7 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
     if ny < 2 * n_girders:
         raise ValueError(f"mesh ny must be >= 2 * n_girders = {2 * n_girders}; got {ny}")
     check_in("mass", mass, ("consistent", "lumped"))
+    check_in("drilling", drilling, DRILLING_MODELS)
     lumped = mass == "lumped"
     length = float(sum(spans_t))
     xg, _ = _grid_x(spans_t, nx)
@@ -512,7 +525,7 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
     nodes = np.stack([X.ravel(), Y.ravel(), np.zeros(X.size)], axis=1)
     quads = _quads(nxn, nyn)
     xy = nodes[quads][..., :2]
-    ke, me = flat_shell(xy, E, nu, t, density, lumped)
+    ke, me = flat_shell(xy, E, nu, t, density, lumped, drilling, bool(rotary_inertia))
     edofs = (6 * quads[:, :, None] + np.arange(6)).reshape(-1, 24)
     nfull = 6 * nxn * nyn
     K = _assemble(edofs, ke, nfull)
@@ -523,7 +536,8 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
     gi = (jg[:, None] * nxn + ii[None, :]).ravel()
     gj = gi + 1
     off = np.array([0.0, 0.0, -e])
-    kg, mg = frame3d(nodes[gi], nodes[gj], girder, off, off, lumped=lumped)
+    kg, mg = frame3d(nodes[gi], nodes[gj], girder, off, off, lumped=lumped,
+                     rotary_inertia=bool(rotary_inertia))
     gdofs = np.concatenate([6 * gi[:, None] + np.arange(6), 6 * gj[:, None] + np.arange(6)],
                            axis=1)
     K = K + _assemble(gdofs, kg, nfull)
@@ -535,7 +549,8 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
         jj = np.arange(jg[0], jg[-1])
         di = (jj[None, :] * nxn + ist[:, None]).ravel()
         dj = di + nxn
-        kd, md = frame3d(nodes[di], nodes[dj], diaphragm, off, off, lumped=lumped)
+        kd, md = frame3d(nodes[di], nodes[dj], diaphragm, off, off, lumped=lumped,
+                         rotary_inertia=bool(rotary_inertia))
         ddofs = np.concatenate([6 * di[:, None] + np.arange(6), 6 * dj[:, None] + np.arange(6)],
                                axis=1)
         K = K + _assemble(ddofs, kd, nfull)
@@ -596,7 +611,8 @@ def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: Fr
                     spans=spans_t, moment_centres=centres, moment_rows=mom,
                     equivalent_EI=float(ei), mass_per_length=float(mpl),
                     material=dict(E=E, nu=nu, thickness=t, density=density, mass=mass,
-                                  girder=girder, girder_offset=e, diaphragm=diaphragm))
+                                  girder=girder, girder_offset=e, diaphragm=diaphragm,
+                                  drilling=drilling, rotary_inertia=bool(rotary_inertia)))
     br.girder_y = y_gird
     _apply_damping(br, damping, damping_modes)
     return br

@@ -143,18 +143,19 @@ def _local_stiffness(L, E, G, A, Iy, Iz, J):
     return k
 
 
-def _local_mass(L, rho, A, Iy, Iz, lumped):
+def _local_mass(L, rho, A, Iy, Iz, lumped, rotary=True):
     ne = L.shape[0]
     m = np.zeros((ne, 12, 12))
     mass = rho * A * L
-    jp = rho * (Iy + Iz) * L
+    jp = rho * (Iy + Iz) * L if rotary else np.zeros_like(L)
     if lumped:
         for i in (0, 1, 2, 6, 7, 8):
             m[:, i, i] = mass / 2
         for i in (3, 9):
             m[:, i, i] = jp / 2
-        for i in (4, 5, 10, 11):            # small rotary inertia keeps M positive definite
-            m[:, i, i] = mass * L**2 / 420
+        if rotary:
+            for i in (4, 5, 10, 11):        # small rotary inertia keeps M positive definite
+                m[:, i, i] = mass * L**2 / 420
         return m
     ax = np.array([[2, 1], [1, 2]]) / 6.0
     for idx in ((0, 6),):
@@ -174,8 +175,8 @@ def _local_mass(L, rho, A, Iy, Iz, lumped):
 
 def frame3d(xi: np.ndarray, xj: np.ndarray, section: FrameSection,
             offset_i: np.ndarray | None = None, offset_j: np.ndarray | None = None,
-            vecxz: np.ndarray | None = None, lumped: bool = False
-            ) -> tuple[np.ndarray, np.ndarray]:
+            vecxz: np.ndarray | None = None, lumped: bool = False,
+            rotary_inertia: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Stiffness and mass of 3D frame elements in global node DOFs.
 
     Parameters
@@ -192,6 +193,9 @@ def frame3d(xi: np.ndarray, xj: np.ndarray, section: FrameSection,
     lumped : bool
         Lumped mass (translational ``rho A L / 2`` per end, torsional inertia,
         small rotary inertia) instead of the consistent Hermitian mass.
+    rotary_inertia : bool
+        Keep the torsional inertia ``rho (Iy + Iz)`` (and the lumped rotary terms);
+        False gives translational mass only, as OpenSees' ``elasticBeamColumn``.
 
     Returns
     -------
@@ -202,7 +206,7 @@ def frame3d(xi: np.ndarray, xj: np.ndarray, section: FrameSection,
     length, tr = _transform(xi, xj, offset_i, offset_j, vecxz)
     s = section
     kl = _local_stiffness(length, s.E, s.G, s.area, s.Iy, s.Iz, s.J)
-    ml = _local_mass(length, s.density, s.area, s.Iy, s.Iz, lumped)
+    ml = _local_mass(length, s.density, s.area, s.Iy, s.Iz, lumped, rotary_inertia)
     ke = np.einsum("eji,ejk,ekl->eil", tr, kl, tr)
     me = np.einsum("eji,ejk,ekl->eil", tr, ml, tr)
     return ke, me

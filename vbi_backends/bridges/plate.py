@@ -31,8 +31,8 @@ Elements
 :class:`Q4Membrane`
     Bilinear plane-stress membrane, 2 x 2 Gauss.
 :func:`flat_shell`
-    MITC4 + Q4 membrane + a small rotation-invariant drilling stiffness on
-    ``theta_z`` (24 x 24 per element).
+    MITC4 + Q4 membrane + a drilling stiffness on ``theta_z`` (24 x 24 per
+    element), Hughes-Brezzi by default (:func:`drilling_stiffness`).
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ __all__ = [
     "MITC4",
     "Q4Membrane",
     "bending_rigidity",
+    "drilling_stiffness",
     "flat_shell",
     "shape_functions",
 ]
@@ -185,13 +186,15 @@ class MITC4:
         return ke
 
     @staticmethod
-    def mass(xy: np.ndarray, density: float, t: float, lumped: bool = False) -> np.ndarray:
+    def mass(xy: np.ndarray, density: float, t: float, lumped: bool = False,
+             rotary_inertia: bool = True) -> np.ndarray:
         """Element mass matrices, shape (ne, 12, 12), kg and kg m^2.
 
-        Translational inertia ``rho t`` and rotary inertia ``rho t^3 / 12``;
-        consistent (2 x 2 Gauss) or lumped (row sum, diagonal).
+        Translational inertia ``rho t`` and rotary inertia ``rho t^3 / 12`` (0 with
+        ``rotary_inertia=False``); consistent (2 x 2 Gauss) or lumped (row sum, diagonal).
         """
-        dens = np.array([density * t, density * t**3 / 12, density * t**3 / 12])
+        rot = density * t**3 / 12 if rotary_inertia else 0.0
+        dens = np.array([density * t, rot, rot])
         ne = xy.shape[0]
         me = np.zeros((ne, 12, 12))
         for r, s in GAUSS_2x2:
@@ -258,16 +261,76 @@ SHELL_MEMBRANE_DOFS = np.array([6 * a + k for a in range(4) for k in (0, 1)])
 SHELL_PLATE_DOFS = np.array([6 * a + k for a in range(4) for k in (2, 3, 4)])
 SHELL_DRILL_DOFS = np.array([6 * a + 5 for a in range(4)])
 DRILL_FACTOR = 1e-4
+HB_FACTOR = 0.1
+DRILLING_MODELS = ("hughes-brezzi", "hughes-brezzi-2x2", "stabiliser")
+
+
+def drilling_stiffness(xy: np.ndarray, G: float, t: float,
+                       model: str = "hughes-brezzi") -> np.ndarray:
+    """Drilling stiffness of flat-shell elements on the DOFs ``(u, v, theta_z)``.
+
+    ``"hughes-brezzi"`` (default): the Hughes-Brezzi (1989) penalty
+    ``G t int (theta_z - omega)^2 dA`` that ties ``theta_z`` to the in-plane rotation
+    ``omega = (dv/dx - du/dy) / 2``, sampled at the element centre (one point, so it does
+    not lock), plus the stabiliser below for the element's non-constant ``theta_z``
+    patterns that one point does not see (hourglass). ``"hughes-brezzi-2x2"``: the same
+    penalty on 2 x 2 Gauss points and no stabiliser, as in OpenSees' ``ShellMITC4``
+    (penalty ``G t``, the smallest eigenvalue of the membrane tangent); it locks in
+    girder decks (stiff torsional modes that converge slowly under refinement).
+    ``"stabiliser"``: only ``DRILL_FACTOR * G t A (I - 1 1^T / 4)`` (no energy for a
+    rigid rotation); ``theta_z`` is then free of the membrane, and smooth ``theta_z``
+    fields have a stiffness that vanishes as ``h^2`` (spurious low drilling modes on
+    fine meshes).
+
+    Parameters
+    ----------
+    xy : ndarray, shape (ne, 4, 2)
+        Corner coordinates, m, counter-clockwise.
+    G : float
+        Shear modulus, Pa.
+    t : float
+        Thickness, m.
+    model : {"hughes-brezzi", "hughes-brezzi-2x2", "stabiliser"}
+
+    Returns
+    -------
+    k : ndarray, shape (ne, 12, 12)
+        On the DOFs ``[u1, v1, theta_z1, u2, v2, theta_z2, ...]``.
+    """
+    if model not in DRILLING_MODELS:
+        raise ValueError(f"drilling must be one of {', '.join(DRILLING_MODELS)}; "
+                         f"got {model!r}")
+    ne = xy.shape[0]
+    k = np.zeros((ne, 12, 12))
+    if model != "hughes-brezzi-2x2":
+        area = polygon_area(xy)
+        iz = np.arange(2, 12, 3)
+        k[:, iz[:, None], iz[None, :]] = ((DRILL_FACTOR * G * t * area)[:, None, None]
+                                          * (np.eye(4) - 0.25))
+    if model == "stabiliser":
+        return k
+    points, weight = ((GAUSS_2x2, 1.0) if model == "hughes-brezzi-2x2"
+                      else (np.zeros((1, 2)), 4.0))
+    for r, s in points:
+        _, det, inv, n, dn = _jacobian(xy, r, s)
+        dxy = np.einsum("eab,bk->eak", inv, dn)        # (ne, 2, 4): dN/dx, dN/dy
+        b = np.zeros((ne, 12))                        # omega - theta_z = b . d
+        b[:, 0::3] = -0.5 * dxy[:, 1]
+        b[:, 1::3] = 0.5 * dxy[:, 0]
+        b[:, 2::3] = -np.ravel(n)[None, :]
+        gam = G * t * (1.0 if model == "hughes-brezzi-2x2" else HB_FACTOR)
+        k += (gam * weight) * det[:, None, None] * b[:, :, None] * b[:, None, :]
+    return k
 
 
 def flat_shell(xy: np.ndarray, E: float, nu: float, t: float, density: float,
-               lumped: bool = False) -> tuple[np.ndarray, np.ndarray]:
+               lumped: bool = False, drilling: str = "hughes-brezzi",
+               rotary_inertia: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Flat-shell element: MITC4 plate + Q4 membrane + drilling stiffness.
 
-    The drilling rotation ``theta_z`` gets the rotation-invariant stiffness
-    ``DRILL_FACTOR * G t A (I - 1 1^T / 4)`` (no energy for a rigid rotation)
-    and the rotary inertia ``rho t^3 / 12`` per unit area; it only keeps the
-    system regular where no frame element stiffens ``theta_z``.
+    The drilling rotation ``theta_z`` gets the stiffness of
+    :func:`drilling_stiffness` (default: Hughes-Brezzi, one point, stabilised) and the
+    rotary inertia ``rho t^3 / 12`` per unit area (``rotary_inertia=False``: none).
 
     Parameters
     ----------
@@ -277,6 +340,11 @@ def flat_shell(xy: np.ndarray, E: float, nu: float, t: float, density: float,
         Young's modulus (Pa), Poisson's ratio, thickness (m), density (kg/m^3).
     lumped : bool
         Lumped (diagonal) instead of consistent mass.
+    drilling : {"hughes-brezzi", "hughes-brezzi-2x2", "stabiliser"}
+        Drilling formulation, see :func:`drilling_stiffness`.
+    rotary_inertia : bool
+        Keep the rotary inertia of ``theta_x, theta_y, theta_z`` (False: translational
+        mass only, as the lumped masses of OpenSees' shells).
 
     Returns
     -------
@@ -289,13 +357,12 @@ def flat_shell(xy: np.ndarray, E: float, nu: float, t: float, density: float,
     ke[:, im[:, None], im[None, :]] = Q4Membrane.stiffness(xy, E, nu, t)
     ke[:, ip[:, None], ip[None, :]] = MITC4.stiffness(xy, E, nu, t)
     me[:, im[:, None], im[None, :]] = Q4Membrane.mass(xy, density, t, lumped)
-    me[:, ip[:, None], ip[None, :]] = MITC4.mass(xy, density, t, lumped)
-    area = polygon_area(xy)
-    g = E / (2 * (1 + nu))
-    dr = np.eye(4) - 0.25
-    ke[:, idr[:, None], idr[None, :]] = (DRILL_FACTOR * g * t * area)[:, None, None] * dr
-    rot = density * t**3 / 12 * area / 4
-    me[:, idr, idr] = rot[:, None]
+    me[:, ip[:, None], ip[None, :]] = MITC4.mass(xy, density, t, lumped, rotary_inertia)
+    iuvz = np.array([6 * a + k for a in range(4) for k in (0, 1, 5)])
+    ke[:, iuvz[:, None], iuvz[None, :]] += drilling_stiffness(xy, E / (2 * (1 + nu)), t,
+                                                              drilling)
+    if rotary_inertia:
+        me[:, idr, idr] = (density * t**3 / 12 * polygon_area(xy) / 4)[:, None]
     return ke, me
 
 
