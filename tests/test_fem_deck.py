@@ -221,7 +221,7 @@ def _drilling_energy(br, k):
 def test_no_spurious_drilling_modes_on_fine_meshes():
     # with the drilling rotation free of the membrane ("stabiliser"), smooth theta_z
     # fields cost ~h^2 and pure-theta_z modes fall into the structural band as the mesh
-    # is refined (17.9 Hz on 100 x 40); the default (Hughes-Brezzi) keeps them out
+    # is refined (17.5 Hz on 100 x 40); the default (Hughes-Brezzi) keeps them out
     f, ez = _drilling_energy(girder_bridge(mesh=(100, 40), mass="lumped"), 6)
     assert ez.max() < 1e-2 and f[0] == pytest.approx(4.838, abs=2e-3)
     fs, ezs = _drilling_energy(girder_deck(
