@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -249,3 +251,23 @@ def test_rotary_inertia_flag_keeps_offset_lever_arm():
     assert b.M.diagonal()[d].sum() < a.M.diagonal()[d].sum()
     with pytest.raises(ValueError, match="drilling"):
         girder_deck(**kw, drilling="allman")
+
+
+def test_girder_deck_matches_opensees_with_its_drilling_formulation():
+    # code-to-code: with OpenSees' drilling term (2 x 2 Hughes-Brezzi, gamma = G t) and
+    # no rotary inertia (its lumped masses are translational), our girder deck and the
+    # same mesh in OpenSees (ShellMITC4 + elasticBeamColumn on rigidLink offsets) are two
+    # discretisations of one formulation. Bound 1 %: the shell discretisation error at this
+    # element size (the slab comparison opensees-deck differs < 0.7 %); measured 0.82 %,
+    # falling to 0.20 % on 80 x 32 (validation case opensees-girder-deck).
+    pytest.importorskip("openseespy.opensees")
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+    from validation.cases_fem import _opensees_girder_frequencies
+
+    br = girder_deck(spans=[25.0], width=9.6, n_girders=4, girder=AASHTO_TYPE_IV,
+                     deck_thickness=0.22, girder_offset=0.853, E=3.0e10, mesh=(40, 16),
+                     mass="lumped", drilling="hughes-brezzi-2x2", rotary_inertia=False,
+                     diaphragm=FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0))
+    ours = br.eigen(6)[0]
+    theirs = _opensees_girder_frequencies(br)
+    assert np.max(np.abs(ours / theirs - 1)) < 0.01
