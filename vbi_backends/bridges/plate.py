@@ -269,14 +269,18 @@ def drilling_stiffness(xy: np.ndarray, G: float, t: float,
                        model: str = "hughes-brezzi") -> np.ndarray:
     """Drilling stiffness of flat-shell elements on the DOFs ``(u, v, theta_z)``.
 
-    ``"hughes-brezzi"`` (default): the Hughes-Brezzi (1989) penalty
-    ``G t int (theta_z - omega)^2 dA`` that ties ``theta_z`` to the in-plane rotation
-    ``omega = (dv/dx - du/dy) / 2``, sampled at the element centre (one point, so it does
-    not lock), plus the stabiliser below for the element's non-constant ``theta_z``
-    patterns that one point does not see (hourglass). ``"hughes-brezzi-2x2"``: the same
-    penalty on 2 x 2 Gauss points and no stabiliser, as in OpenSees' ``ShellMITC4``
-    (penalty ``G t``, the smallest eigenvalue of the membrane tangent); it locks in
-    girder decks (stiff torsional modes that converge slowly under refinement).
+    ``"hughes-brezzi"`` (default): the Hughes-Brezzi penalty
+    ``gamma int (theta_z - omega)^2 dA``, ``gamma = HB_FACTOR G t`` (0.1 G t), that ties
+    ``theta_z`` to the in-plane rotation ``omega = (dv/dx - du/dy) / 2``, sampled at the
+    element centre (one point, so it does not lock), plus the stabiliser below for the
+    element's non-constant ``theta_z`` patterns that one point does not see; the lowest
+    drilling mode is then the element checkerboard at
+    ``omega^2 = 48 DRILL_FACTOR G / (rho t^2)``, whatever the mesh. Frequencies do not
+    depend on ``gamma`` in the limit (0.001-1 G t tested, docs/fem.md); 0.1 is the most
+    accurate on coarse meshes. ``"hughes-brezzi-2x2"``: the penalty ``gamma = G t`` on
+    2 x 2 Gauss points and no stabiliser, as in OpenSees' ``ShellMITC4`` (``G t`` is the
+    smallest eigenvalue of its membrane tangent); it locks in girder decks (stiff
+    torsional modes that converge slowly under refinement).
     ``"stabiliser"``: only ``DRILL_FACTOR * G t A (I - 1 1^T / 4)`` (no energy for a
     rigid rotation); ``theta_z`` is then free of the membrane, and smooth ``theta_z``
     fields have a stiffness that vanishes as ``h^2`` (spurious low drilling modes on
