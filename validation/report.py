@@ -25,7 +25,10 @@ def _git() -> str:
     try:
         sha = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                              text=True, check=True, cwd=Path(__file__).parent).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        # the report's own outputs (REPORT.md, figures/) do not make the tree dirty
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ":(top)", ":(top,exclude)validation/REPORT.md",
+                                ":(top,exclude)validation/figures"],
                                capture_output=True, text=True, cwd=Path(__file__).parent
                                ).stdout.strip()
         return sha + (" (with uncommitted changes in the tree)" if dirty else "")
