@@ -35,13 +35,29 @@ def _plate(mesh: tuple[int, int]):
                 supports="edges")
 
 
+def _two_mesh_figure(ctx: Context, name: str, errors, tol, meshes, ylabel: str) -> str:
+    """Relative error per mode on a coarse and a fine mesh with the fine-mesh tolerance
+    (log scale); returns the figure's file name."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3))
+    modes = np.arange(1, len(tol) + 1)
+    ax.plot(modes, 100 * errors[0], "o-", label=f"mesh {meshes[0]}")
+    ax.plot(modes, 100 * errors[1], "s-", label=f"mesh {meshes[1]}")
+    ax.plot(modes, 100 * tol, "k--", lw=0.8, label="tolerance (fine mesh)")
+    ax.set_yscale("log")
+    ax.set_xlabel("mode")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=7)
+    return ctx.savefig(fig, name)
+
+
 @case("plate-navier", "Bridge finite elements",
       "MITC4 plate: Navier frequencies (6 modes) and static deflection",
       "`bridges.slab(supports='edges')` 10 x 5 x 0.1 m: first 6 frequencies and the centre "
       "deflection under uniform pressure (consistent point loads at element centres)",
       "Navier double series of the Kirchhoff plate")
 def plate_navier(ctx: Context) -> Outcome:
-    import matplotlib.pyplot as plt
 
     meshes = [(16, 8), (32, 16)] if ctx.quick else [(32, 16), (64, 32)]
     ref = _navier_frequencies(6)
@@ -73,15 +89,7 @@ def plate_navier(ctx: Context) -> Outcome:
     rows = [[f"({r[1]},{r[2]})", r[0], f_by[0][k], f_by[1][k], e_f[1][k], tol_f[k]]
             for k, r in enumerate(ref)]
     rows.append(["w centre (m)", w_ref, w_by[0], w_by[1], e_w[1], tol_w])
-    fig, ax = plt.subplots(figsize=(5.5, 3))
-    ax.plot(np.arange(1, 7), 100 * e_f[0], "o-", label=f"mesh {meshes[0]}")
-    ax.plot(np.arange(1, 7), 100 * e_f[1], "s-", label=f"mesh {meshes[1]}")
-    ax.plot(np.arange(1, 7), 100 * tol_f, "k--", lw=0.8, label="tolerance (fine mesh)")
-    ax.set_xlabel("mode")
-    ax.set_ylabel("|f / f_Navier - 1|, %")
-    ax.set_yscale("log")
-    ax.legend(fontsize=7)
-    fname = ctx.savefig(fig, "plate_navier")
+    fname = _two_mesh_figure(ctx, "plate_navier", e_f, tol_f, meshes, "|f / f_Navier - 1|, %")
     return Outcome(error=ratio, tolerance=1.0,
                    error_label="max over modes and deflection of fine-mesh error / tolerance",
                    tolerance_source="1.5 x Richardson estimate |f_h - f_2h| / 3 of an O(h^2) "
@@ -221,7 +229,6 @@ def _translational_frequencies(br, k: int = 6) -> np.ndarray:
       "preset `continuous_slab` (15 + 20 + 15 m, 10 m x 0.85 m) on two meshes, lumped mass",
       "the same mesh in OpenSees (openseespy ShellMITC4, ElasticMembranePlateSection)")
 def opensees_deck(ctx: Context) -> Outcome:
-    import matplotlib.pyplot as plt
 
     presets = require("vbi_backends.bridges.presets")
     meshes = [(50, 10), (100, 20)] if ctx.quick else [(100, 20), (200, 40)]
@@ -241,15 +248,7 @@ def opensees_deck(ctx: Context) -> Outcome:
     f_dflt = dflt.eigen(6)[0]
     rows = [[k + 1, theirs[1][k], ours_tr[1][k], d[0][k], d[1][k], tol[k], ours[1][k], rot[k]]
             for k in range(6)]
-    fig, ax = plt.subplots(figsize=(5.5, 3))
-    ax.plot(np.arange(1, 7), 100 * d[0], "o-", label=f"mesh {meshes[0]}")
-    ax.plot(np.arange(1, 7), 100 * d[1], "s-", label=f"mesh {meshes[1]}")
-    ax.plot(np.arange(1, 7), 100 * tol, "k--", lw=0.8, label="tolerance (fine mesh)")
-    ax.set_yscale("log")
-    ax.set_xlabel("mode")
-    ax.set_ylabel("|f / f_OpenSees - 1|, %")
-    ax.legend(fontsize=7)
-    fname = ctx.savefig(fig, "opensees_deck")
+    fname = _two_mesh_figure(ctx, "opensees_deck", d, tol, meshes, "|f / f_OpenSees - 1|, %")
     return Outcome(error=ratio, tolerance=1.0,
                    error_label="max over modes of fine-mesh difference / tolerance",
                    tolerance_source="difference of two O(h^2) discretisations must fall by "
