@@ -77,15 +77,12 @@ def best(fn, repeat):
 
 def backsubstitution_time(br) -> float:
     """One banded back-substitution (forward + backward) with the kernel's routine."""
-    from scipy.sparse.csgraph import reverse_cuthill_mckee
-
-    from vbi_backends.backends._solver import _bandwidth
     from vbi_backends.backends._solver_kernel import band_solve
+    from vbi_backends.backends.factors import band_order
     beta, gamma = 0.25, 0.5
     khat = (br.M / (beta * DT**2) + gamma / (beta * DT) * br.C + br.K).tocsr()
-    p = reverse_cuthill_mckee(khat, symmetric_mode=True)
+    p, bw = band_order(khat)
     kp = khat[p][:, p].tocoo()
-    bw = _bandwidth(kp)
     low = kp.row >= kp.col
     ab = np.zeros((bw + 1, kp.shape[0]))
     ab[kp.row[low] - kp.col[low], kp.col[low]] = kp.data[low]

@@ -7,14 +7,20 @@
     best of 2 after a warm-up, with the solver's bridge-at-rest skip off and on (the
     metrics agree bit for bit).
 
-``python benchmarks/bench_scale.py steps NX NY``
+``python benchmarks/bench_scale.py steps NX NY [SOLVER]``
     One H20-44 crossing (20 m/s, dt = 1 ms, point contact, moving on the deck from
     the start: approach = truck length) of the MITC4 slab 20 x 8 x 0.8 m with mesh
     ``NX x NY`` (issue 16's table: 40 x 16 = 2,023 DOF, 80 x 32 = 7,887, 160 x 64 =
-    31,135, 240 x 96 = 69,743) on ``coupled-fem``, in a fresh process per size:
-    DOF, half-bandwidth, factorisation, influence columns, time per step (time loop
-    without the columns), one banded back-substitution (the kernel's routine, same
-    factor), the crossing, peak resident memory.
+    31,135, 240 x 96 = 69,743; 410 x 164 = 202,785) on ``coupled-fem`` with the
+    factorisation ``SOLVER`` (band, superlu, pardiso; default band), in a fresh process
+    per run: DOF, half-bandwidth, factor entries, factorisation, influence columns, time
+    per step (time loop without the columns), one back-substitution (the same factor;
+    for the band the kernel's routine), the crossing, peak resident memory. Recorded in
+    ``benchmarks/scale_solvers.json``.
+
+``python benchmarks/bench_scale.py plot [OUT]``
+    The scaling figure from ``scale_solvers.json`` (default
+    ``docs/figures/solver_scaling.png``).
 
 ``python benchmarks/bench_scale.py batch [K ...]``
     Crossings of one study cell advanced together (``Backend.simulate_batch``): the
@@ -34,8 +40,10 @@ The figures are written by hand into the ``bench_scale`` section of ``RESULTS.md
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+from pathlib import Path
 
 from validation import paper_study as ps
 from vbi_backends.backends import _solver
@@ -63,15 +71,22 @@ def bench_rest(bridge: str = "girder_bridge", backend: str = "coupled-fem",
     _solver._SKIP_AT_REST = True
 
 
-def bench_steps(nx: int, ny: int) -> None:
-    """Print the per-step figures of one crossing of the ``nx x ny`` slab."""
+#: the per-step records of ``steps`` (one per DOF and solver), read by ``plot``
+SCALE_JSON = Path(__file__).with_name("scale_solvers.json")
+
+
+def bench_steps(nx: int, ny: int, solver: str = "band") -> None:
+    """Print (and record in :data:`SCALE_JSON`) the per-step figures of one crossing of
+    the ``nx x ny`` slab with the factorisation ``solver``."""
+    import json
     import resource
     import warnings
 
     import numpy as np
 
     import vbi_backends as vbi
-    from vbi_backends.backends._solver import _effective_matrix, _factorise
+    from vbi_backends.backends import factors
+    from vbi_backends.backends._solver import _effective_matrix
     from vbi_backends.backends._solver_kernel import band_solve
     from vbi_backends.bridges.deck import slab
 
@@ -81,24 +96,76 @@ def bench_steps(nx: int, ny: int) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         t0 = time.perf_counter()
-        res = vbi.simulate(sc, backend="coupled-fem")
+        res = vbi.simulate(sc, backend="coupled-fem", solver=solver)
         crossing = time.perf_counter() - t0
     m = res.metadata
     tm = m["timings"]
-    fac = _factorise(_effective_matrix(br, 1e-3, 0.0))
-    b = np.random.default_rng(0).standard_normal(br.n_dof)
-    x = np.empty_like(b)
-    band_solve(fac.LT, b, x)
-    reps = max(3, int(2e7 // (br.n_dof * (fac.bandwidth + 1))))
+    fac = factors.factorise(_effective_matrix(br, 1e-3, 0.0), solver)
+    b = np.random.default_rng(0).standard_normal((br.n_dof, 1))
+    x = np.empty(br.n_dof)
+    if fac.kind == "band":   # the kernel's own one-sample routine
+        def one() -> None:
+            band_solve(fac.LT, b[:, 0], x)
+    else:
+        def one() -> None:
+            fac.solve(b.copy())
+    one()
+    reps = max(3, int(2e7 // max(fac.nnz, 1)))
     t0 = time.perf_counter()
     for _ in range(reps):
-        band_solve(fac.LT, b, x)
+        one()
     bs = (time.perf_counter() - t0) / reps
     step = tm["time_loop"] / m["n_steps"]
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"| {br.n_dof:,} | {m['bandwidth']} | {tm['factorise']:.2f} | "
-          f"{m['influence_columns']} / {tm['influence_columns']:.2f} | {1e3 * step:.2f} | "
-          f"{1e3 * bs:.2f} | {step / bs:.2f} | {crossing:.1f} | {rss:.0f} |")
+    rec = {"dof": br.n_dof, "mesh": [nx, ny], "solver": fac.kind, "bandwidth": m["bandwidth"],
+           "factor_nnz": m["factor_nnz"], "factorise_s": tm["factorise"],
+           "columns": m["influence_columns"], "columns_s": tm["influence_columns"],
+           "step_ms": 1e3 * step, "backsub_ms": 1e3 * bs, "crossing_s": crossing,
+           "peak_rss_mb": rss, "load": os.getloadavg()[0],
+           "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
+    old = json.loads(SCALE_JSON.read_text()) if SCALE_JSON.exists() else []
+    old = [r for r in old if (r["dof"], r["solver"]) != (rec["dof"], rec["solver"])]
+    recs = sorted([*old, rec], key=lambda r: (r["solver"], r["dof"]))
+    SCALE_JSON.write_text(json.dumps(recs, indent=1) + "\n")
+    print(f"| {br.n_dof:,} | {fac.kind} | {m['bandwidth']} | {m['factor_nnz']:,} | "
+          f"{tm['factorise']:.2f} | {m['influence_columns']} / {tm['influence_columns']:.2f} | "
+          f"{1e3 * step:.2f} | {1e3 * bs:.2f} | {step / bs:.2f} | {crossing:.1f} | {rss:.0f} |")
+
+
+def bench_plot(out: str = "docs/figures/solver_scaling.png") -> None:
+    """Plot :data:`SCALE_JSON`: time per step and one back-substitution against the DOF
+    count per factorisation, and the factor's memory."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    recs = json.loads(SCALE_JSON.read_text())
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    for kind, mk in (("band", "o"), ("superlu", "s"), ("pardiso", "^")):
+        rs_ = [r for r in recs if r["solver"] == kind]
+        if not rs_:
+            continue
+        n = [r["dof"] for r in rs_]
+        line, = ax1.loglog(n, [r["step_ms"] for r in rs_], mk + "-", label=f"{kind}: step")
+        ax1.loglog(n, [r["backsub_ms"] for r in rs_], mk + ":", color=line.get_color(),
+                   label=f"{kind}: one back-substitution")
+        bytes_per = 8 if kind == "band" else 12
+        ax2.loglog(n, [bytes_per * r["factor_nnz"] / 2**20 for r in rs_], mk + "-",
+                   color=line.get_color(), label=f"{kind}: factor")
+        ax2.loglog(n, [r["peak_rss_mb"] for r in rs_], mk + ":", color=line.get_color(),
+                   label=f"{kind}: peak RSS")
+    ax1.set(xlabel="bridge DOF", ylabel="ms per time step",
+            title="coupled-fem, H20-44 over a MITC4 slab")
+    ax2.set(xlabel="bridge DOF", ylabel="MiB", title="memory")
+    for ax in (ax1, ax2):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    print(f"wrote {out}")
 
 
 def bench_batch(ks: list[int]) -> None:
@@ -196,7 +263,9 @@ if __name__ == "__main__":
     elif args and args[0] == "batch":
         bench_batch([int(k) for k in args[1:]] or [1, 2, 4, 8])
     elif args and args[0] == "steps":
-        bench_steps(int(args[1]), int(args[2]))
+        bench_steps(int(args[1]), int(args[2]), *args[3:4])
+    elif args and args[0] == "plot":
+        bench_plot(*args[1:2])
     elif not args or args[0] == "rest":
         rest = args[1:]
         bench_rest(*rest[:2], *(float(s) for s in rest[2:3]))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from vbi_backends.backends import _solver, simulate
+from vbi_backends.backends import _solver, factors, simulate
 from vbi_backends.bridges.deck import slab
 from vbi_backends.scenario import Scenario
 from vbi_backends.vehicles import moving_force
@@ -31,7 +31,7 @@ def test_deck_too_large_refused_before_factorising(monkeypatch):
     def no_factor(*args, **kwargs):
         raise AssertionError("factorised despite the memory limit")
 
-    monkeypatch.setattr(_solver.sla, "cholesky_banded", no_factor)
+    monkeypatch.setattr(factors.sla, "cholesky_banded", no_factor)
     with pytest.raises(ValueError, match=r"nnz\(L\) = [\d,]+ .*GiB; the limit is .*"
                                          r"VBI_MEMORY_LIMIT") as err:
         simulate(sc, backend="coupled-fem")

@@ -31,9 +31,11 @@ whole coupled system (the tyre forces are internal forces of the coupled
 system and get the same ``(1 + alpha)/-alpha`` weighting).
 
 The bridge effective matrix ``Kb* = Mb/(beta dt^2) + (1+alpha) gamma/(beta dt) Cb
-+ (1+alpha) Kb`` is constant: it is factorised ONCE (banded Cholesky,
-:func:`scipy.linalg.cholesky_banded`, after a reverse Cuthill-McKee
-renumbering when that narrows the band). The wheels couple through a low-rank
++ (1+alpha) Kb`` is constant: it is factorised ONCE
+(:mod:`~vbi_backends.backends.factors`: a banded Cholesky after a reverse
+Cuthill-McKee renumbering, back-substituted inside the numba loop, or for large decks
+a fill-reducing sparse factor, SuperLU or PARDISO, solved from a Python loop around
+the same numba stages; option ``solver``). The wheels couple through a low-rank
 Schur complement: per step, one back-substitution for the load vector without the
 contact forces (``uh``); the contact compliance ``A_wj = N_w Kb*^-1 N_j^T`` from
 the influence columns ``Kb*^-1 e_k`` of the DOFs the wheel rows touch (each solved
@@ -88,16 +90,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..bridges.base import matrix_digest
-from ..resources import ENV_VAR as MEMORY_ENV_VAR
-from ..resources import memory_limit
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
 from .base import SimulationOutput
+from .factors import SOLVERS, Factor, band_cholesky, factor_estimate, factorise
 
 __all__ = ["band_cholesky", "default_output_points", "factor_estimate", "solve_coupled",
            "solve_coupled_batch"]
@@ -105,7 +104,6 @@ __all__ = ["band_cholesky", "default_output_points", "factor_estimate", "solve_c
 _STORE_LIMIT = 2_000_000  # bridge DOF history kept when nt * n_dof is below this
 _CACHE_LIMIT = 25_000_000  # whole-run influence columns when n_touched * n_dof is below this
 _CHUNK_STEPS = 32  # steps per kernel call when the influence entries are computed lazily
-_SOLVE_BLOCK = 64  # right-hand sides per multi-RHS band solve
 # skip the bridge work of a step while the bridge is exactly at rest and no wheel is on the
 # deck (bit-identical results; False only to test that against the full path)
 _SKIP_AT_REST = True
@@ -136,100 +134,6 @@ def _csr(a: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     a = sp.csr_matrix(a)
     return (a.indptr.astype(np.int64), a.indices.astype(np.int64),
             a.data.astype(np.float64))
-
-
-def _bandwidth(a: sp.spmatrix) -> int:
-    c = sp.coo_matrix(a)
-    return int(np.max(np.abs(c.row - c.col))) if c.nnz else 0
-
-
-def band_cholesky(a: sp.spmatrix) -> tuple[np.ndarray, np.ndarray]:
-    """Banded Cholesky factor of a sparse symmetric positive definite matrix.
-
-    Reverse Cuthill-McKee renumbering when it narrows the band (half-bandwidth > 8),
-    then :func:`scipy.linalg.cholesky_banded`. Solve ``a x = b`` with
-    ``x[perm] = cho_solve_banded((L, True), b[perm])``.
-
-    Parameters
-    ----------
-    a : scipy.sparse matrix, shape (n, n)
-
-    Returns
-    -------
-    perm : ndarray of int, shape (n,)
-        The renumbering (new index -> old index).
-    L : ndarray, shape (bw + 1, n)
-        Lower band factor in LAPACK storage (half-bandwidth ``bw``).
-
-    Raises
-    ------
-    numpy.linalg.LinAlgError
-        ``a`` is not positive definite.
-
-    Notes
-    -----
-    Factors are cached per process by the content of ``a``
-    (:func:`~vbi_backends.bridges.base.matrix_digest`; up to :data:`_FACTOR_CACHE_BYTES`
-    in total): the crossings of a study cell (same deck, dt and alpha, other roads)
-    factorise once per worker. The cached arrays are read-only.
-    """
-    def build() -> tuple[np.ndarray, np.ndarray]:
-        perm, bw = _band_order(a)
-        return perm, _band_factor(a, perm, bw)
-
-    return _cached(("band", matrix_digest(a)), build)
-
-
-_FACTOR_CACHE: dict[tuple[str, str], Any] = {}
-_FACTOR_CACHE_BYTES = 256 * 2**20
-
-
-def _nbytes(obj: Any) -> int:
-    arrays = obj if isinstance(obj, tuple) else vars(obj).values()
-    return sum(x.nbytes for x in arrays if isinstance(x, np.ndarray))
-
-
-def _cached(key: tuple[str, str], build: Any) -> Any:
-    """LRU cache of factors by matrix content (:data:`_FACTOR_CACHE_BYTES` in total; a
-    factor larger than that is not kept). The public tuples are made read-only (the
-    kernel's factor stays writeable so that numba sees one array type; it only reads it)."""
-    hit = _FACTOR_CACHE.pop(key, None)
-    if hit is None:
-        hit = build()
-        if isinstance(hit, tuple):
-            for arr in hit:
-                arr.setflags(write=False)
-    _FACTOR_CACHE[key] = hit   # most recently used last
-    while (sum(_nbytes(v) for v in _FACTOR_CACHE.values()) > _FACTOR_CACHE_BYTES
-           and len(_FACTOR_CACHE) > 1):
-        _FACTOR_CACHE.pop(next(iter(_FACTOR_CACHE)))
-    if _nbytes(hit) > _FACTOR_CACHE_BYTES:
-        _FACTOR_CACHE.pop(key)
-    return hit
-
-
-def _band_factor(a: sp.spmatrix, perm: np.ndarray, bw: int) -> np.ndarray:
-    """The LAPACK lower band factor of ``a[perm][:, perm]`` (half-bandwidth ``bw``)."""
-    kp = sp.csr_matrix(a)[perm][:, perm].tocoo()
-    low = kp.row >= kp.col
-    ab = np.zeros((bw + 1, a.shape[0]))
-    ab[kp.row[low] - kp.col[low], kp.col[low]] = kp.data[low]
-    return sla.cholesky_banded(ab, lower=True, overwrite_ab=True)
-
-
-def _band_order(a: sp.spmatrix) -> tuple[np.ndarray, int]:
-    """The band renumbering of :func:`band_cholesky` and its half-bandwidth."""
-    a = sp.csr_matrix(a)
-    perm = np.arange(a.shape[0])
-    bw = _bandwidth(a)
-    if bw > 8:
-        from scipy.sparse.csgraph import reverse_cuthill_mckee
-
-        pr = reverse_cuthill_mckee(a, symmetric_mode=True).astype(int)
-        bw_r = _bandwidth(a[pr][:, pr])
-        if bw_r < bw:
-            perm, bw = pr, bw_r
-    return perm, bw
 
 
 def _block_diag(mats: Sequence[np.ndarray], n: int) -> np.ndarray:
@@ -397,44 +301,6 @@ def _static_correction(br: Any, rows: _DeckRows, wh: _Wheels, alpha: float,
     return _Correction(r_w, r_disp, r_mom, np.ascontiguousarray(r_w * ratio[None, :, None]))
 
 
-@dataclass
-class _Factor:
-    """The bridge effective matrix, factorised (band, after the renumbering ``perm``)."""
-
-    perm: np.ndarray         # new index -> old index
-    inv: np.ndarray          # old index -> new index
-    LT: np.ndarray           # (n, bw + 1) lower band factor, transposed, C order
-
-    @property
-    def bandwidth(self) -> int:
-        return self.LT.shape[1] - 1
-
-    def permute(self, a: sp.spmatrix) -> sp.csr_matrix:
-        """``a`` (n, n) in the factor's order."""
-        return sp.csr_matrix(a)[self.perm][:, self.perm].tocsr()
-
-    def permute_columns(self, a: sp.spmatrix) -> sp.csr_matrix:
-        """Row operators (m, n) with columns in the factor's order."""
-        a = a.tocoo()
-        return sp.csr_matrix((a.data, (a.row, self.inv[a.col])), shape=a.shape)
-
-    def columns(self, dofs: np.ndarray) -> np.ndarray:
-        """``Khat^-1 e_k`` for the (factor-order) DOFs ``dofs``: shape (len(dofs), n).
-
-        Blocks of :data:`_SOLVE_BLOCK` right-hand sides, one pass over the factor per
-        block (:func:`~vbi_backends.backends._solver_kernel.band_solve_multi`)."""
-        kern = _kernel()
-        n = self.LT.shape[0]
-        out = np.empty((dofs.size, n))
-        for c0 in range(0, dofs.size, _SOLVE_BLOCK):
-            cols = dofs[c0:c0 + _SOLVE_BLOCK]
-            e = np.zeros((n, cols.size))
-            e[cols, np.arange(cols.size)] = 1.0
-            kern.band_solve_multi(self.LT, e, int(cols.min()))
-            out[c0:c0 + cols.size] = e.T
-        return out
-
-
 def _effective_matrix(br: Any, dt: float, alpha: float) -> sp.csr_matrix:
     beta = (1.0 - alpha) ** 2 / 4.0
     gamma = 0.5 - alpha
@@ -442,63 +308,24 @@ def _effective_matrix(br: Any, dt: float, alpha: float) -> sp.csr_matrix:
             + (1 + alpha) * br.K.tocsr()).tocsr()
 
 
-def factor_estimate(n: int, bandwidth: int) -> tuple[int, int]:
-    """``(nnz(L), bytes)`` of the banded factorisation of an ``n x n`` matrix with
-    half-bandwidth ``bandwidth`` (after RCM): ``nnz = n (bw + 1)`` exactly, and the peak
-    memory is two band arrays while factorising plus the transposed copy the kernel
-    reads (``3 * 8 * nnz`` bytes)."""
-    nnz = int(n) * (int(bandwidth) + 1)
-    return nnz, 3 * 8 * nnz
-
-
-def _check_factor_memory(n: int, bw: int) -> None:
-    """Refuse, before factorising, a band factor that cannot fit the memory limit."""
-    nnz, need = factor_estimate(n, bw)
-    limit = memory_limit()
-    if need > limit:
-        raise ValueError(
-            f"the deck is too large for the memory limit: its banded factor has nnz(L) = "
-            f"{nnz:,} (n = {n:,} DOFs x (half-bandwidth {bw} + 1) after RCM) and needs "
-            f"{need / 1024**3:.3g} GiB; the limit is {limit / 1024**3:.3g} GiB (set "
-            f"{MEMORY_ENV_VAR}, default half the available memory): coarsen the mesh or use "
-            f"the modal backend")
-
-
-def _factorise(khat: sp.csr_matrix) -> _Factor:
-    """Band-factorise ``khat`` after checking its memory (:func:`factor_estimate`); cached
-    by content like :func:`band_cholesky` (the crossings of a study cell, same deck, dt
-    and alpha, factorise once per worker)."""
-    return _cached(("kernel", matrix_digest(khat)), lambda: _factorise_uncached(khat))
-
-
-def _factorise_uncached(khat: sp.csr_matrix) -> _Factor:
-    perm, bw = _band_order(khat)
-    _check_factor_memory(khat.shape[0], bw)
-    try:
-        L = _band_factor(khat, perm, bw)
-    except np.linalg.LinAlgError:
-        raise ValueError("the bridge effective matrix is not positive definite: check that "
-                         "M is positive definite and K, C are positive semi-definite") from None
-    inv = np.empty(perm.size, dtype=int)
-    inv[perm] = np.arange(perm.size)
-    LT = np.ascontiguousarray(L.T)
-    del L
-    return _Factor(perm=perm, inv=inv, LT=LT)
-
-
 class _InfluenceBlocks:
     """Influence columns ``Khat^-1 e_k`` of the DOFs that the wheel rows touch in a range
     of steps, each solved once: a column is kept until the last step whose rows touch its
-    DOF (so the rear axle reuses the front axle's columns)."""
+    DOF (so the rear axle reuses the front axle's columns).
 
-    def __init__(self, fac: _Factor, Npc: sp.csr_matrix, nw: int) -> None:
+    The columns live in one pool array (a row per kept DOF, ``slot[k]`` its row, -1 when
+    not kept): a block writes only its new columns into free rows (the pool doubles when
+    full), so the kept columns are never copied."""
+
+    def __init__(self, fac: Factor, Npc: sp.csr_matrix, nw: int) -> None:
         self.fac, self.N, self.nw = fac, Npc, nw
-        self.n = fac.LT.shape[0]
+        self.n = fac.n
         steps = np.repeat(np.arange(Npc.shape[0]) // max(nw, 1), np.diff(Npc.indptr))
         self.last = np.full(self.n, -1, dtype=np.int64)
         np.maximum.at(self.last, Npc.indices, steps)
-        self.kept = np.zeros(0, dtype=np.int64)
-        self.cols = np.zeros((0, self.n))
+        self.slot = np.full(self.n, -1, dtype=np.int64)
+        self.pool = np.zeros((1, self.n))
+        self.free: list[int] = [0]
         self.solved = 0
         self.seconds = 0.0
 
@@ -507,28 +334,47 @@ class _InfluenceBlocks:
         a, b = self.N.indptr[n0 * self.nw], self.N.indptr[(n1 + 1) * self.nw]
         return np.unique(self.N.indices[a:b]).astype(np.int64)
 
+    def _rows(self, m: int) -> np.ndarray:
+        """``m`` free rows of the pool (growing it by doubling when needed)."""
+        if len(self.free) < m:
+            old = self.pool.shape[0]
+            size = max(2 * old, old + m - len(self.free))
+            pool = np.zeros((size, self.n))
+            pool[:old] = self.pool
+            self.pool = pool
+            self.free.extend(range(old, size))
+        rows, self.free = self.free[:m], self.free[m:]
+        return np.asarray(rows, dtype=np.int64)
+
     def block(self, dofs: np.ndarray, n1: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(Z, Zmap)`` for the rows up to step ``n1``: ``Z[i] = Khat^-1 e_k`` for
-        ``k = dofs[i]``, ``Zmap[k] = i``; keeps the columns touched after ``n1``."""
-        zmap = np.full(self.n, -1, dtype=np.int64)
-        have = np.isin(dofs, self.kept)
-        cols = np.empty((dofs.size, self.n))
-        if np.any(have):
-            cols[have] = self.cols[np.searchsorted(self.kept, dofs[have])]
-        if not np.all(have):
+        """``(Z, Zmap)`` for the rows up to step ``n1``: ``Z[Zmap[k]] = Khat^-1 e_k`` for
+        every ``k`` in ``dofs``; then drops the columns no row after ``n1`` touches."""
+        new = dofs[self.slot[dofs] < 0]
+        if new.size:
             t0 = time.perf_counter()
-            cols[~have] = self.fac.columns(dofs[~have])
-            self.solved += int(np.count_nonzero(~have))
+            rows = self._rows(new.size)
+            self.pool[rows] = self.fac.columns(new)
+            self.slot[new] = rows
+            self.solved += int(new.size)
             self.seconds += time.perf_counter() - t0
-        pool, idx = np.unique(np.concatenate([self.kept, dofs]), return_index=True)
-        later = self.last[pool] > n1
-        self.cols = np.concatenate([self.cols, cols])[idx[later]]
-        self.kept = pool[later]
-        zmap[dofs] = np.arange(dofs.size)
-        return (cols if dofs.size else np.zeros((1, self.n))), zmap
+        zmap = self.slot.copy()
+        kept = np.flatnonzero(self.slot >= 0)
+        done = kept[self.last[kept] <= n1]
+        self.free.extend(self.slot[done].tolist())
+        self.slot[done] = -1
+        return self.pool, zmap
 
 
-def _initial_state(br: Any, wh: _Wheels, N: sp.csr_matrix, fac: _Factor,
+def _solve_static(a: sp.spmatrix, kind: str, name: str, b: np.ndarray) -> np.ndarray:
+    """``a^-1 b`` (``a`` = M or K, original DOF order): SuperLU with its default ordering
+    next to a band factor of ``Khat`` (as before the sparse kinds existed, so the band
+    path's results are unchanged), else the sparse factor of the same kind (cached)."""
+    if kind == "band":
+        return spla.splu(sp.csc_matrix(a)).solve(b)
+    return factorise(a, kind, name).solve_original(b)
+
+
+def _initial_state(br: Any, wh: _Wheels, N: sp.csr_matrix, fac: Factor,
                    loads: sp.csr_matrix | None) -> tuple[np.ndarray, ...]:
     """Static equilibrium of the vehicles on the road at ``t = 0`` on an unloaded deck:
     ``(u, v, a, q, qd, qdd, P, contact)``, bridge vectors in the factor's order."""
@@ -546,8 +392,8 @@ def _initial_state(br: Any, wh: _Wheels, N: sp.csr_matrix, fac: _Factor,
     f0 = -(N[:wh.P0.size].T @ P)
     if loads is not None:
         f0 = f0 + loads[0].toarray().ravel()
-    a = (spla.splu(br.M.tocsc()).solve(np.asarray(f0, dtype=float)) if np.any(f0)
-         else np.zeros(nb))
+    a = (_solve_static(br.M, fac.kind, "the bridge mass matrix M",
+                       np.asarray(f0, dtype=float)) if np.any(f0) else np.zeros(nb))
     return (np.zeros(nb), np.zeros(nb), np.ascontiguousarray(a[fac.perm]), q, np.zeros(nv),
             qdd, P, contact)
 
@@ -564,8 +410,27 @@ def _vehicle_operators(wh: _Wheels, beta: float, gamma: float, alpha: float,
     return vkinv, np.ascontiguousarray(vkinv @ wh.W.T)
 
 
-def _time_loop(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, out: Any,
-               infl: _InfluenceBlocks, rc: np.ndarray, nsteps: int,
+def _run_steps(kern: Any, fac: Factor, dk: Any, rows: Any, veh: Any, prm: Any, st: Any,
+               infl: Any, out: Any, n0: int, n1: int) -> int:
+    """:func:`~vbi_backends.backends._solver_kernel.run` for a factor held outside numba
+    (a sparse solver): the same stages (``begin``, ``predict``, ``correct``), with the
+    block solve of each step from Python. Returns the steps skipped at rest."""
+    ws = kern.workspace(st.u.shape[0], st.u.shape[1], st.q.shape[1], st.P.shape[1])
+    if n0 == 0:
+        kern.begin(rows, veh, prm, st, out)
+    n_quiet = 0
+    for n in range(n0, n1):
+        quiet = kern.predict(dk, rows, veh, prm, st, out, n, ws)
+        if quiet:
+            n_quiet += 1
+        else:
+            fac.solve(ws[3])
+        kern.correct(rows, veh, prm, st, infl, out, n, quiet, ws)
+    return n_quiet
+
+
+def _time_loop(kern: Any, fac: Factor, dk: Any, rows: Any, veh: Any, prm: Any, st: Any,
+               out: Any, infl: _InfluenceBlocks, rc: np.ndarray, nsteps: int,
                whole: bool) -> int:
     """Run the kernel over every step with the influence columns of the whole run, or per
     block of :data:`_CHUNK_STEPS` steps (the DOFs touched by the rows of steps
@@ -575,23 +440,26 @@ def _time_loop(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, out: 
     for n0 in range(0, nsteps, chunk):
         n1 = min(n0 + chunk, nsteps)
         Z, zmap = infl.block(infl.touched(n0 + 1, n1), n1)
-        quiet += int(kern.run(dk, rows, veh, prm, st, kern.Influence(Z, zmap, rc), out,
-                              n0, n1))
+        ki = kern.Influence(Z, zmap, rc)
+        if fac.kind == "band":
+            quiet += int(kern.run(dk, rows, veh, prm, st, ki, out, n0, n1))
+        else:
+            quiet += _run_steps(kern, fac, dk, rows, veh, prm, st, ki, out, n0, n1)
     return quiet
 
 
 def _quasi_static(br: Any, rows: _DeckRows, P0: np.ndarray, nt: int,
-                  loads: sp.csr_matrix | None) -> tuple[np.ndarray, np.ndarray]:
+                  loads: sp.csr_matrix | None, solver: str) -> tuple[np.ndarray, np.ndarray]:
     """The quasi-static reference (module docstring): deflection (nt, n_out) and moment
     (nt, n_mom) under the static wheel loads (and the known deck loads)."""
-    lu = spla.splu(br.K.tocsc())
     nw = P0.size
     out = []
     for rows_out in (rows.Nout, rows.Nmom):
         if rows_out.shape[0] == 0:
             out.append(np.zeros((nt, 0)))
             continue
-        g = lu.solve(np.asarray(rows_out.T.toarray(), dtype=float))
+        g = _solve_static(br.K, solver, "the bridge stiffness matrix K",
+                          np.asarray(rows_out.T.toarray(), dtype=float))
         s = -np.einsum("twk,w->tk", np.asarray(rows.N @ g).reshape(nt, nw, -1), P0)
         if loads is not None:
             s += np.asarray(loads @ g)
@@ -600,7 +468,7 @@ def _quasi_static(br: Any, rows: _DeckRows, P0: np.ndarray, nt: int,
 
 
 def _check_options(alpha: float, contact_stiffness: float | None, store_dofs: Any,
-                   influence_cache: Any) -> None:
+                   influence_cache: Any, solver: Any) -> None:
     if not -1.0 / 3.0 - 1e-12 <= alpha <= 0.0:
         raise ValueError(f"alpha (HHT) must be in [-1/3, 0]; got {alpha!r}")
     if contact_stiffness is not None and not (contact_stiffness > 0):
@@ -611,12 +479,17 @@ def _check_options(alpha: float, contact_stiffness: float | None, store_dofs: An
                          f"{influence_cache!r}")
     if store_dofs not in (True, False, "auto"):
         raise ValueError(f"store_dofs must be True, False or 'auto'; got {store_dofs!r}")
+    names = [solver] if isinstance(solver, str) else solver
+    if not isinstance(names, (list, tuple)) or not names or any(
+            s not in SOLVERS for s in names):
+        raise ValueError(f"solver must be one of {list(SOLVERS)} or a list of them in order "
+                         f"of preference; got {solver!r}")
 
 
 def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: float = 0.0,
                   contact_stiffness: float | None = None, store_dofs: bool | str = "auto",
-                  max_iter: int = 50, influence_cache: bool | str = "auto"
-                  ) -> SimulationOutput:
+                  max_iter: int = 50, influence_cache: bool | str = "auto",
+                  solver: str | Sequence[str] = "auto") -> SimulationOutput:
     """Integrate the coupled system of ``scenario`` with the given (reduced) vehicles.
 
     Parameters
@@ -641,23 +514,31 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
         (a column is kept until the last step that touches its DOF; memory: the
         columns of the DOFs between the first and the last axle). Each column is solved
         once either way; the results are the same to round-off.
+    solver : str or sequence of str
+        The factorisation of the bridge effective matrix (:mod:`~vbi_backends.backends.
+        factors`): ``"auto"`` (default: the band up to ~10k DOF, then PARDISO when the
+        extra ``pardiso`` is installed, else SuperLU), ``"band"``, ``"superlu"``,
+        ``"pardiso"``, or names in order of preference. The results agree to round-off.
 
     Returns
     -------
     SimulationOutput
         Every :class:`~vbi_backends.result.Result` field, plus metadata
-        (``dt``, ``dt_max``, ``n_steps``, ``bandwidth``, ``timings``,
-        ``active_set_iterations_max``, ``steps_at_rest``, ``influence_columns``).
+        (``dt``, ``dt_max``, ``n_steps``, ``bandwidth``, ``solver``, ``factor_nnz``,
+        ``timings``, ``active_set_iterations_max``, ``steps_at_rest``,
+        ``influence_columns``).
     """
     return solve_coupled_batch([scenario], vehicles, alpha=alpha,
                                contact_stiffness=contact_stiffness, store_dofs=store_dofs,
-                               max_iter=max_iter, influence_cache=influence_cache)[0]
+                               max_iter=max_iter, influence_cache=influence_cache,
+                               solver=solver)[0]
 
 
 def solve_coupled_batch(scenarios: Sequence[Scenario], vehicles: Sequence[Vehicle], *,
                         alpha: float = 0.0, contact_stiffness: float | None = None,
                         store_dofs: bool | str = "auto", max_iter: int = 50,
-                        influence_cache: bool | str = "auto") -> list[SimulationOutput]:
+                        influence_cache: bool | str = "auto",
+                        solver: str | Sequence[str] = "auto") -> list[SimulationOutput]:
     """:func:`solve_coupled` for crossings that differ only in their road, advanced together.
 
     The scenarios must share the bridge (the same object), the passes (vehicles, speeds,
@@ -675,7 +556,7 @@ def solve_coupled_batch(scenarios: Sequence[Scenario], vehicles: Sequence[Vehicl
         roads.
     vehicles : sequence of Vehicle
         One per pass (shared by every scenario).
-    alpha, contact_stiffness, store_dofs, max_iter, influence_cache
+    alpha, contact_stiffness, store_dofs, max_iter, influence_cache, solver
         As :func:`solve_coupled`.
 
     Returns
@@ -691,7 +572,7 @@ def solve_coupled_batch(scenarios: Sequence[Scenario], vehicles: Sequence[Vehicl
     """
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    _check_options(alpha, contact_stiffness, store_dofs, influence_cache)
+    _check_options(alpha, contact_stiffness, store_dofs, influence_cache, solver)
     if len(scenarios) == 0:
         raise ValueError("scenarios must hold at least one scenario; got none")
     sc0 = scenarios[0]
@@ -720,7 +601,7 @@ def solve_coupled_batch(scenarios: Sequence[Scenario], vehicles: Sequence[Vehicl
 
     t1 = time.perf_counter()
     beta, gamma = (1.0 - alpha) ** 2 / 4.0, 0.5 - alpha
-    fac = _factorise(_effective_matrix(br, dt, alpha))
+    fac = factorise(_effective_matrix(br, dt, alpha), solver)
     timings["factorise"] = time.perf_counter() - t1
 
     outs = _run(br, whs, rows, loads, corr, fac, t, dict(
@@ -768,7 +649,7 @@ def _check_same_loads(a: sp.csr_matrix | None, b: sp.csr_matrix | None, i: int) 
 
 
 def _kernel_inputs(kern: Any, br: Any, whs: list[_Wheels], rows: _DeckRows,
-                   loads: sp.csr_matrix | None, fac: _Factor, o: dict[str, Any],
+                   loads: sp.csr_matrix | None, fac: Factor, o: dict[str, Any],
                    use_rc: bool, store: bool) -> tuple[Any, ...]:
     """The kernel's namedtuples: deck, rows, vehicles (roads stacked), params, state."""
     nt = whs[0].road.shape[0]
@@ -792,7 +673,7 @@ def _kernel_inputs(kern: Any, br: Any, whs: list[_Wheels], rows: _DeckRows,
 
 
 def _run(br: Any, whs: list[_Wheels], rows: _DeckRows, loads: sp.csr_matrix | None,
-         corr: _Correction, fac: _Factor, t: np.ndarray, o: dict[str, Any],
+         corr: _Correction, fac: Factor, t: np.ndarray, o: dict[str, Any],
          timings: dict[str, float]) -> list[SimulationOutput]:
     """Initial states, time loop and quasi-static reference of :func:`solve_coupled_batch`."""
     kern = _kernel()
@@ -812,15 +693,15 @@ def _run(br: Any, whs: list[_Wheels], rows: _DeckRows, loads: sp.csr_matrix | No
     whole = (o["influence_cache"] is True) or (
         o["influence_cache"] == "auto" and infl.touched(0, nsteps).size * nb <= _CACHE_LIMIT)
     t2 = time.perf_counter()
-    n_quiet = _time_loop(kern, dk, krows, veh, prm, st, res, infl, corr.r_contact, nsteps,
-                         whole)
+    n_quiet = _time_loop(kern, fac, dk, krows, veh, prm, st, res, infl, corr.r_contact,
+                         nsteps, whole)
     timings["time_loop"] = time.perf_counter() - t2 - infl.seconds
     timings["influence_columns"] = infl.seconds
     if int(res.n_iter.max(initial=0)) >= o["max_iter"]:
         raise RuntimeError(f"the contact active set did not converge in {o['max_iter']} "
                            "iterations within a step; reduce dt")
     t3 = time.perf_counter()
-    static_disp, static_mom = _quasi_static(br, rows, whs[0].P0, nt, loads)
+    static_disp, static_mom = _quasi_static(br, rows, whs[0].P0, nt, loads, fac.kind)
     if corr.r_w is not None:
         res.disp[:] -= np.einsum("tow,stw->sto", corr.r_disp, res.P)
         static_disp -= np.einsum("tow,w->to", corr.r_disp, whs[0].P0)
@@ -828,7 +709,8 @@ def _run(br: Any, whs: list[_Wheels], rows: _DeckRows, loads: sp.csr_matrix | No
             res.mom[:] -= np.einsum("tow,stw->sto", corr.r_mom, res.P)
             static_mom -= np.einsum("tow,w->to", corr.r_mom, whs[0].P0)
     timings["quasi_static"] = time.perf_counter() - t3
-    meta = {"bandwidth": fac.bandwidth, "n_bridge_dofs": nb,
+    meta = {"bandwidth": fac.bandwidth, "n_bridge_dofs": nb, "solver": fac.kind,
+            "factor_nnz": fac.nnz,
             "influence_cache": bool(whole), "influence_columns": int(infl.solved),
             "steps_at_rest": n_quiet, "timings": timings}
     return [_sample_output(whs[s], rows, t, res, s, static_disp, static_mom,

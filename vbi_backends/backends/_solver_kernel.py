@@ -25,7 +25,7 @@ import numba as nb
 import numpy as np
 
 __all__ = ["Deck", "Influence", "Outputs", "Params", "Rows", "State", "Vehicles",
-           "band_solve", "run"]
+           "band_solve", "begin", "correct", "predict", "run", "workspace"]
 
 #: Band factor transposed (``LT[k, d] = L[k + d, k]``) and the csr arrays of M, C, K.
 Deck = namedtuple("Deck", "LT Mp Mi Mv Cp Ci Cv Kp Ki Kv")
@@ -378,66 +378,95 @@ def contact_step(rows, veh, prm, st, infl, out, n, quiet, uh, bu, work):
 
 
 @nb.njit(cache=True)
-def run(dk, rows, veh, prm, st, infl, out, n0, n1):
-    """Advance steps ``n0 -> n1`` (``n`` to ``n + 1`` for ``n`` in ``[n0, n1)``) of
-    ``k`` samples that share the deck, the wheel rows and the vehicles and differ in
-    their road (state, road and outputs stacked along a leading sample axis).
-
-    Per step: the bridge right-hand sides and one back-substitution for the block of
-    ``k`` samples (``uh``; the factor is read once per step); per sample, the contact
-    Schur complement from the influence columns of the touched DOFs, the contact forces
-    (its own active set), the deck update ``u = uh - (1 + alpha) sum_w P_w Khat^-1
-    N_w^T`` from the same columns (``nnz(N_w) * n`` per pushing wheel). While the bridge
-    is exactly at rest and no wheel (nor deck load) is on the deck at ``n`` and
-    ``n + 1``, the bridge work is skipped (bit-identical: it would reproduce zeros).
-    Returns the skipped steps.
-    """
-    ns = st.u.shape[0]
-    nb_ = st.u.shape[1]
-    nw = st.P.shape[1]
-    nv = st.q.shape[1]
-    tm = np.empty(nb_)
-    tc = np.empty(nb_)
-    rhs = np.empty(nb_)
-    B = np.empty((nb_, ns))
-    uh = np.zeros((ns, nb_))
-    bu = np.zeros((ns, nb_))
+def workspace(ns, nb_, nv, nw):
+    """The scratch arrays of :func:`predict` and :func:`correct`: ``(tm, tc, rhs, B, uh,
+    bu, work)`` for ``ns`` samples, ``nb_`` bridge and ``nv`` vehicle DOFs, ``nw`` wheels
+    (``B`` (nb_, ns) holds the right-hand sides, then the solutions, one column per sample)."""
     work = (np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv),
             np.empty(nv), np.zeros(nw), np.zeros(nw), np.zeros(nw), np.zeros((nw, nw)),
             np.zeros(nw, dtype=np.bool_))
+    return (np.empty(nb_), np.empty(nb_), np.empty(nb_), np.empty((nb_, ns)),
+            np.zeros((ns, nb_)), np.zeros((ns, nb_)), work)
+
+
+@nb.njit(cache=True)
+def begin(rows, veh, prm, st, out):
+    """Record step 0 of every sample and set ``st.at_rest`` (the skip is on and every
+    sample's bridge starts exactly at rest)."""
+    at_rest = prm.skip_rest
+    for s in range(st.u.shape[0]):
+        _, st_s, out_s = sample(veh, st, out, s)
+        record(rows, st_s, out_s, 0, False, prm.store_hist)
+        for i in range(st.u.shape[1]):
+            if st_s.u[i] != 0.0 or st_s.v[i] != 0.0 or st_s.a[i] != 0.0:
+                at_rest = False
+                break
+    st.at_rest[0] = at_rest
+
+
+@nb.njit(cache=True)
+def predict(dk, rows, veh, prm, st, out, n, ws):
+    """First half of step n -> n+1: True if the step is quiet (the bridge exactly at rest
+    and no wheel row nor deck load on the deck at n and n+1: its bridge work is skipped);
+    otherwise the bridge right-hand side of sample ``s`` in column ``s`` of ``ws[3]``
+    (``B``), to be overwritten by its solution ``Khat^-1 B`` before :func:`correct`."""
+    tm, tc, rhs, B, bu = ws[0], ws[1], ws[2], ws[3], ws[5]
+    nw = st.P.shape[1]
+    r0 = n * nw          # rows of N at step n
+    r1 = (n + 1) * nw    # rows of N at step n+1
+    quiet = st.at_rest[0] and rows.Np[r1 + nw] == rows.Np[r0] and rows.Dp[n + 2] == rows.Dp[n]
+    if not quiet:
+        st.at_rest[0] = False
+        for s in range(st.u.shape[0]):
+            v_s, st_s, _ = sample(veh, st, out, s)
+            bridge_rhs(dk, rows, v_s, st_s, prm, n, tm, tc, bu[s], rhs)
+            B[:, s] = rhs
+    return quiet
+
+
+@nb.njit(cache=True)
+def correct(rows, veh, prm, st, infl, out, n, quiet, ws):
+    """Second half of step n -> n+1, after :func:`predict` and the solve of ``B``: per
+    sample, the contact forces (its own active set) and the deck, vehicle and output
+    updates (:func:`contact_step`)."""
+    B, uh, bu, work = ws[3], ws[4], ws[5], ws[6]
+    for s in range(st.u.shape[0]):
+        if not quiet:
+            uh[s] = B[:, s]
+        v_s, st_s, out_s = sample(veh, st, out, s)
+        contact_step(rows, v_s, prm, st_s, infl, out_s, n, quiet, uh[s], bu[s], work)
+
+
+@nb.njit(cache=True)
+def run(dk, rows, veh, prm, st, infl, out, n0, n1):
+    """Advance steps ``n0 -> n1`` (``n`` to ``n + 1`` for ``n`` in ``[n0, n1)``) of
+    ``k`` samples that share the deck, the wheel rows and the vehicles and differ in
+    their road (state, road and outputs stacked along a leading sample axis), with the
+    band factor ``dk.LT``.
+
+    Per step (:func:`predict`, solve, :func:`correct`): the bridge right-hand sides and
+    one back-substitution for the block of ``k`` samples (``uh``; the factor is read once
+    per step); per sample, the contact Schur complement from the influence columns of the
+    touched DOFs, the contact forces (its own active set), the deck update ``u = uh - (1
+    + alpha) sum_w P_w Khat^-1 N_w^T`` from the same columns (``nnz(N_w) * n`` per pushing
+    wheel). While the bridge is exactly at rest and no wheel (nor deck load) is on the
+    deck at ``n`` and ``n + 1``, the bridge work is skipped (bit-identical: it would
+    reproduce zeros). Returns the skipped steps. A factor held outside numba (a sparse
+    solver) runs the same three stages from Python (``_solver._run_steps``).
+    """
+    ns = st.u.shape[0]
+    ws = workspace(ns, st.u.shape[1], st.q.shape[1], st.P.shape[1])
     if n0 == 0:
-        at_rest = prm.skip_rest
-        for s in range(ns):
-            v_s, st_s, out_s = sample(veh, st, out, s)
-            record(rows, st_s, out_s, 0, False, prm.store_hist)
-            for i in range(nb_):
-                if st_s.u[i] != 0.0 or st_s.v[i] != 0.0 or st_s.a[i] != 0.0:
-                    at_rest = False
-                    break
-        st.at_rest[0] = at_rest
+        begin(rows, veh, prm, st, out)
     n_quiet = 0
     for n in range(n0, n1):
-        r0 = n * nw          # rows of N at step n
-        r1 = (n + 1) * nw    # rows of N at step n+1
-        # quiet: at rest, no row of steps n, n+1 touches the deck, no deck load at n, n+1
-        quiet = st.at_rest[0] and rows.Np[r1 + nw] == rows.Np[r0] \
-            and rows.Dp[n + 2] == rows.Dp[n]
+        quiet = predict(dk, rows, veh, prm, st, out, n, ws)
         if quiet:
             n_quiet += 1
+        elif ns == 1:   # the one-sample solve, rhs -> tm (free after predict) -> B
+            band_solve(dk.LT, ws[2], ws[0])
+            ws[3][:, 0] = ws[0]
         else:
-            st.at_rest[0] = False
-            for s in range(ns):
-                v_s, st_s, out_s = sample(veh, st, out, s)
-                bridge_rhs(dk, rows, v_s, st_s, prm, n, tm, tc, bu[s], rhs)
-                if ns == 1:
-                    band_solve(dk.LT, rhs, uh[0])
-                else:
-                    B[:, s] = rhs
-            if ns > 1:
-                band_solve_multi(dk.LT, B, 0)
-                for s in range(ns):
-                    uh[s] = B[:, s]
-        for s in range(ns):
-            v_s, st_s, out_s = sample(veh, st, out, s)
-            contact_step(rows, v_s, prm, st_s, infl, out_s, n, quiet, uh[s], bu[s], work)
+            band_solve_multi(dk.LT, ws[3], 0)
+        correct(rows, veh, prm, st, infl, out, n, quiet, ws)
     return n_quiet

@@ -52,6 +52,13 @@ max_iter : int, default 50
 min_elements_per_span : int, default 8
     Mesh check: fewer deck elements along a span gives a ``UserWarning``
     (bilinear elements: midspan deflection error ~ a few % below 8).
+solver : str or list of str, default "auto"
+    Factorisation of the deck's effective matrix (:mod:`vbi_backends.backends.factors`):
+    ``"band"`` (banded Cholesky, the fastest up to ~10k DOF), ``"superlu"`` (scipy's
+    fill-reducing sparse LU), ``"pardiso"`` (MKL's supernodal Cholesky, extra
+    ``pardiso``), a list in order of preference (the first installed is used), or
+    ``"auto"``: the band while its factor has <= 4e6 entries, else PARDISO when installed,
+    else SuperLU. The results agree to round-off.
 """
 
 from __future__ import annotations
@@ -66,6 +73,7 @@ from ..scenario import Scenario
 from ..vehicles.model import BodySpec, SpringSpec, Vehicle, VehicleSpec, WheelSpec, build
 from ._solver import solve_coupled, solve_coupled_batch
 from .base import Backend, SimulationOutput
+from .factors import SOLVERS
 
 __all__ = ["AUTO_PENALTY_FACTOR", "CoupledFEMBackend", "check_mesh", "with_contact_masses"]
 
@@ -135,7 +143,7 @@ class CoupledFEMBackend(Backend):
     bridge_dimensions: ClassVar[tuple[int, ...]] = (1, 2)
     default_options: ClassVar[dict[str, Any]] = {
         "alpha": 0.0, "penalty": "auto", "contact_mass": None, "store_dofs": "auto",
-        "max_iter": 50, "min_elements_per_span": 8}
+        "max_iter": 50, "min_elements_per_span": 8, "solver": "auto"}
 
     def _check_options(self) -> None:
         o = self.options
@@ -162,6 +170,12 @@ class CoupledFEMBackend(Backend):
         if not isinstance(me, int) or me < 1:
             raise ValueError(f"option min_elements_per_span must be an integer >= 1; "
                              f"got {me!r}")
+        sv = o["solver"]
+        names = [sv] if isinstance(sv, str) else sv
+        if not isinstance(names, (list, tuple)) or not names or any(
+                n not in SOLVERS for n in names):
+            raise ValueError(f"option solver must be one of {list(SOLVERS)} or a list of "
+                             f"them in order of preference; got {sv!r}")
 
     # ---- the vehicles and the penalty ---------------------------------------------------
     def reduce(self, vehicle: Vehicle) -> Vehicle:
@@ -212,7 +226,8 @@ class CoupledFEMBackend(Backend):
         else:
             contact = kc
         kwargs = dict(alpha=float(o["alpha"]), contact_stiffness=contact,
-                      store_dofs=o["store_dofs"], max_iter=o["max_iter"])
+                      store_dofs=o["store_dofs"], max_iter=o["max_iter"],
+                      solver=o["solver"])
         meta = {"penalty": kc, "contact_mass": m_c,
                 "vehicles_simulated": [v.name for v in vehicles]}
         return vehicles, kwargs, meta
