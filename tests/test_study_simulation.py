@@ -61,6 +61,34 @@ def test_roads_are_paired_across_descriptions_speeds_and_backends():
     np.testing.assert_array_equal(ident[0], ident[1])
 
 
+def test_road_cache_returns_the_generated_road_read_only(monkeypatch):
+    import roadsurf as rs
+    import vbi_backends.study.simulation as simulation
+
+    st = real()
+    br = vbi.bridges.beam(spans=[20.0], EI=3.0e10, mass_per_length=15000.0, n_elements=10)
+    task = st.tasks()[5]
+    monkeypatch.setattr(simulation, "_ROADS", {})
+    calls = []
+    tracks = rs.tracks
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return tracks(*args, **kwargs)
+
+    monkeypatch.setattr(rs, "tracks", counting)
+    first = road_for(st, task, br)
+    twins = [u for u in st.tasks() if u.sample == task.sample
+             and u.description == task.description]   # other speeds and backends
+    assert len(twins) == 4 and all(road_for(st, u, br) is first for u in twins)
+    assert len(calls) == 1                                 # generated once
+    assert not first.z.flags.writeable
+    other = real(road={"class": "B", "dx": 0.1, "approach": 10.0})   # another [road]
+    assert not np.array_equal(road_for(other, task, br).z, first.z)
+    monkeypatch.setattr(simulation, "_ROADS", {})          # a fresh generation: the same road
+    np.testing.assert_array_equal(road_for(st, task, br).z, first.z)
+
+
 def test_simulate_task_equals_the_documented_recipe():
     st = real()
     task = st.tasks()[5]          # sample 0, 25 m/s, isotropic... (grid order)

@@ -41,7 +41,6 @@ REFERENCE = "surface"   # the complete surface description: paired differences a
 
 
 @functools.lru_cache(maxsize=4)
-@functools.lru_cache(maxsize=4)
 def _preset(name: str) -> Any:
     """The preset deck (one object per process and name: a batch needs one bridge
     object; nothing modifies it)."""
@@ -109,7 +108,6 @@ paper_task.run_cell = paper_cell  # type: ignore[attr-defined]
 
 def _paper_scenario(study: Any, task: Any, bridge: Any, vehicle: Any) -> Any:
     """The scenario of one paper-study task (the road rule of :func:`paper_task`)."""
-    import roadsurf as rs
     import vbi_backends as vbi
     from vbi_backends.scenario import run_in_approach
 
@@ -126,19 +124,39 @@ def _paper_scenario(study: Any, task: Any, bridge: Any, vehicle: Any) -> Any:
     half_l = 0.5 * float(np.max(vehicle.patch_length)) if patch == "vehicle" else 0.0
     half_w = 0.5 * float(np.max(vehicle.patch_width)) if patch == "vehicle" else 0.0
     length = approach + bridge.length + vehicle.length + 2.0 + 2.0 * half_l
-    psd, seed = rs.ISO8608(study.road["class"]), task.seed_sequence(study.seed)
-    if task.description == "surface" and half_w > 0:
-        # the 2D surface under the patches; its wheel-path rows are the isotropic tracks
-        road = rs.surface_strip(psd, paths, length, dx, half_width=half_w, dy=0.05, seed=seed)
-    else:
-        road = rs.tracks(psd, paths, length, dx, coherence=task.description, seed=seed)
-    if half_l > 0:   # the rear patch at the start lies on the road: the road starts at -L/2
-        road = rs.Tracks(x=road.x - half_l, y=road.y, z=road.z, psd=road.psd,
-                         coherence=road.coherence, seed=road.seed, meta=road.meta)
+    seed = task.seed_sequence(study.seed)
+    road = _paper_road(study.road["class"], task.description, tuple(paths), length, dx,
+                       half_w, half_l, seed.entropy, seed.spawn_key)
     start = run_in_start(vehicle, task.speed, lane, approach)
     return vbi.Scenario(bridge=bridge, passes=[vbi.VehiclePass(vehicle, task.speed, lane, start)],
                         road=road, bumps=[vbi.Bump(**b) for b in study.bumps],
                         approach=approach, tyre_patch=patch)
+
+
+@functools.lru_cache(maxsize=128)
+def _paper_road(road_class: str, description: str, paths: tuple[float, ...], length: float,
+                dx: float, half_w: float, half_l: float, entropy: int,
+                spawn_key: tuple[int, ...]) -> Any:
+    """The road of :func:`_paper_scenario`, cached per process by every input (each speed
+    and backend of a sample reads the same road; a ``"surface"`` strip takes ~0.15 s);
+    its arrays are read-only."""
+    import roadsurf as rs
+
+    psd = rs.ISO8608(road_class)
+    seed = np.random.SeedSequence(entropy, spawn_key=spawn_key)
+    if description == "surface" and half_w > 0:
+        # the 2D surface under the patches; its wheel-path rows are the isotropic tracks
+        road = rs.surface_strip(psd, np.asarray(paths), length, dx, half_width=half_w,
+                                dy=0.05, seed=seed)
+    else:
+        road = rs.tracks(psd, np.asarray(paths), length, dx, coherence=description,
+                         seed=seed)
+    if half_l > 0:   # the rear patch at the start lies on the road: the road starts at -L/2
+        road = rs.Tracks(x=road.x - half_l, y=road.y, z=road.z, psd=road.psd,
+                         coherence=road.coherence, seed=road.seed, meta=road.meta)
+    for arr in (road.x, road.y, road.z):
+        arr.setflags(write=False)
+    return road
 
 
 def _paper_metrics(res: Any) -> dict[str, float]:

@@ -72,6 +72,12 @@ ROAD_MARGIN = registry.ROAD_MARGIN
 DEFAULT_DX = 0.05
 #: Lateral spacing of the surface lines under a tyre patch ("surface" description), m.
 SURFACE_DY = 0.05
+#: Generated roads kept per process by :func:`road_for` (a study's samples x descriptions
+#: of one cell, e.g. 30 x 4 = 120, fit: the speeds and backends of a sample reuse them).
+ROAD_CACHE_SIZE = 256
+#: ... and at most this many bytes of road elevations.
+ROAD_CACHE_BYTES = 128 * 2**20
+_ROADS: dict[tuple[Any, ...], Any] = {}
 
 
 @functools.lru_cache(maxsize=8)
@@ -341,7 +347,13 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
     ``n_min``, its kept bins on the band), so the same seed maps to other bins and
     a twin sample is statistically independent of the ISO roads of that sample
     (its differences to them have unpaired confidence intervals). Twin samples
-    of one study are paired across speeds and backends, as every description."""
+    of one study are paired across speeds and backends, as every description.
+
+    The generated roads are cached per process (the last :data:`ROAD_CACHE_SIZE`, up to
+    :data:`ROAD_CACHE_BYTES`, by
+    every input of the generation: the ``[road]`` table, description, paths, length,
+    dx, patch, seed), since every speed and backend of a sample needs the same road
+    (a 2D ``"surface"`` strip takes ~0.15 s); their arrays are read-only."""
     import roadsurf as rs
 
     paths = road_paths(study, task.sample)
@@ -350,18 +362,31 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
     if task.description in registry.MEASURED_DESCRIPTIONS:
         t = _measured_road_for(study, task.description, paths, length, dx, seed)
         return _shift(t, _half_patch(study, bridge, task.sample))
-    coherence = registry.road_coherence(task.description, study.base_dir or None,
-                                        "[grid] descriptions")
-    psd = road_psd(study.road)
     half_width = _half_patch_width(study, bridge, task.sample)
-    if coherence == "surface" and half_width > 0:
-        # the 2D surface under the tyre patches: lines across each patch's width,
-        # the wheel-path rows bit-identical to the "isotropic" tracks (paired)
-        t = rs.surface_strip(psd, paths, length, dx, half_width=half_width,
-                             dy=min(SURFACE_DY, half_width), seed=seed)
-    else:
-        t = rs.tracks(psd, paths, length, dx, coherence=coherence, seed=seed)
-    return _shift(t, _half_patch(study, bridge, task.sample))
+    half = _half_patch(study, bridge, task.sample)
+    key = (json.dumps(study.road, sort_keys=True, default=str), study.base_dir,
+           task.description, tuple(np.round(paths, 12)), length, dx, half_width, half,
+           seed.entropy, seed.spawn_key)
+    hit = _ROADS.pop(key, None)
+    if hit is None:
+        coherence = registry.road_coherence(task.description, study.base_dir or None,
+                                            "[grid] descriptions")
+        psd = road_psd(study.road)
+        if coherence == "surface" and half_width > 0:
+            # the 2D surface under the tyre patches: lines across each patch's width,
+            # the wheel-path rows bit-identical to the "isotropic" tracks (paired)
+            t = rs.surface_strip(psd, paths, length, dx, half_width=half_width,
+                                 dy=min(SURFACE_DY, half_width), seed=seed)
+        else:
+            t = rs.tracks(psd, paths, length, dx, coherence=coherence, seed=seed)
+        hit = _shift(t, half)
+        for arr in (hit.x, hit.y, hit.z):
+            arr.setflags(write=False)   # shared by the tasks that hit the cache
+    _ROADS[key] = hit   # most recently used last
+    while len(_ROADS) > 1 and (len(_ROADS) > ROAD_CACHE_SIZE or sum(
+            r.z.nbytes for r in _ROADS.values()) > ROAD_CACHE_BYTES):
+        _ROADS.pop(next(iter(_ROADS)))
+    return hit
 
 
 def _shift(t: Any, half: float) -> Any:
