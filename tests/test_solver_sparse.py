@@ -100,8 +100,11 @@ def test_auto_takes_the_band_for_small_decks_and_a_sparse_factor_above(monkeypat
     assert factors.resolve_solver("auto", 1000, 99) == "band"   # 1e5 entries
     big = factors.resolve_solver("auto", 100_000, 999)          # 1e8 entries
     assert big == ("pardiso" if "pardiso" in SPARSE else "superlu")
+    girder = factors.resolve_solver("auto", 4168, 204)          # 8.5e5: the girder deck
+    assert girder == ("pardiso" if "pardiso" in SPARSE else "band")
     monkeypatch.setattr(factors, "available_solvers", lambda: ["band", "superlu"])
     assert factors.resolve_solver("auto", 100_000, 999) == "superlu"
+    assert factors.resolve_solver("auto", 4168, 204) == "band"
 
 
 def test_missing_extra_is_one_line_and_fallback_only_when_allowed(monkeypatch):

@@ -108,3 +108,29 @@ def test_paper_cell_equals_paper_task_one_at_a_time():
         assert one.keys() == m.keys()
         for k in one:
             assert m[k] == pytest.approx(one[k], rel=1e-10, nan_ok=True), (t.key, k)
+
+
+def test_paper_study_tables_do_not_depend_on_the_factorisation():
+    # Issue 16, goal 4: the study's girder deck (4,168 DOF) now runs on PARDISO ("auto"
+    # with the extra); a sub-grid of the study on the banded factor (the path of the
+    # committed report) gives the same metrics up to rounding: 1e-9 relative (the
+    # factorisations round differently, measured ~1e-11 on the DAF)
+    pytest.importorskip("pypardiso")
+    import copy
+
+    from validation.paper_study import paper_cell, study_dict
+    from vbi_backends.study import Study
+
+    d = study_dict("girder_bridge", "C", 2, [10.0, 15.0, 20.0, 25.0, 30.0, 35.0])
+    d["grid"].update(speeds=[30.0], backends=["coupled-fem"])
+    got = {}
+    for solver in ("band", "auto"):
+        ds = copy.deepcopy(d)
+        ds["backend_options"] = {"coupled-fem": {"solver": solver}}
+        st = Study.from_dict(ds)
+        tasks = [t for t in st.tasks() if t.description in ("independent", "surface")]
+        got[solver] = paper_cell(st, tasks)
+    assert len(got["band"]) == 4
+    for a, b in zip(got["auto"], got["band"]):
+        for k in b:
+            assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12, nan_ok=True), k

@@ -516,8 +516,8 @@ def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: flo
         once either way; the results are the same to round-off.
     solver : str or sequence of str
         The factorisation of the bridge effective matrix (:mod:`~vbi_backends.backends.
-        factors`): ``"auto"`` (default: the band up to ~10k DOF, then PARDISO when the
-        extra ``pardiso`` is installed, else SuperLU), ``"band"``, ``"superlu"``,
+        factors`): ``"auto"`` (default: the band on small decks, then PARDISO when the
+        extra ``pardiso`` is installed, else SuperLU on large decks), ``"band"``, ``"superlu"``,
         ``"pardiso"``, or names in order of preference. The results agree to round-off.
 
     Returns

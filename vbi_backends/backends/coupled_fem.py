@@ -54,11 +54,12 @@ min_elements_per_span : int, default 8
     (bilinear elements: midspan deflection error ~ a few % below 8).
 solver : str or list of str, default "auto"
     Factorisation of the deck's effective matrix (:mod:`vbi_backends.backends.factors`):
-    ``"band"`` (banded Cholesky, the fastest up to ~10k DOF), ``"superlu"`` (scipy's
+    ``"band"`` (banded Cholesky, the fastest on small decks), ``"superlu"`` (scipy's
     fill-reducing sparse LU), ``"pardiso"`` (MKL's supernodal Cholesky, extra
     ``pardiso``), a list in order of preference (the first installed is used), or
-    ``"auto"``: the band while its factor has <= 4e6 entries, else PARDISO when installed,
-    else SuperLU. The results agree to round-off.
+    ``"auto"``: with the ``pardiso`` extra the band while its factor has <= 5e5 entries
+    (~3k DOF), else PARDISO; without it the band up to 4e6 entries (~10k DOF), else
+    SuperLU. The results agree to round-off.
 """
 
 from __future__ import annotations

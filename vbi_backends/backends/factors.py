@@ -14,16 +14,18 @@ factorisations are offered (option ``solver`` of ``coupled-fem``, argument ``sol
 ``"superlu"``
     :func:`scipy.sparse.linalg.splu` with the minimum-degree ordering of ``A + A^T``
     (``MMD_AT_PLUS_A``, symmetric mode): a fill-reducing sparse LU, always available
-    (scipy). The time loop runs its stages from Python around the solve.
+    (scipy; COLAMD instead when the minimum degree fills more than the band). The time
+    loop runs its stages from Python around the solve.
 ``"pardiso"``
     Intel MKL PARDISO, a supernodal sparse Cholesky (``mtype = 2``, real symmetric
     positive definite; METIS nested-dissection ordering) through ``pypardiso``: the
     optional extra ``pardiso`` (``pip install "roadsurf-vbi[pardiso]"``, which brings
     MKL as a wheel). MKL uses all cores by default (``MKL_NUM_THREADS`` sets it).
 ``"auto"`` (default)
-    ``"band"`` while its factor is small (``n (bw + 1) <=`` :data:`AUTO_BAND_NNZ`, decks up
-    to ~10,000 DOF, where it is the fastest), else ``"pardiso"`` when installed, else
-    ``"superlu"`` (measured in ``benchmarks/bench_scale.py solvers``; RESULTS.md).
+    With the ``pardiso`` extra: ``"band"`` while its factor is small (``n (bw + 1) <=
+    5e5``, decks up to ~3,000 DOF), else ``"pardiso"``. Without it: ``"band"`` up to
+    ``n (bw + 1) = 4e6`` (~10,000 DOF), else ``"superlu"`` (:data:`AUTO_BAND_NNZ`; the
+    crossovers measured in ``benchmarks/bench_scale.py``, RESULTS.md).
 
 ``solver`` may also be a sequence of names in order of preference: the first one that is
 installed is used (``("pardiso", "superlu")`` allows the fallback; a single
@@ -64,8 +66,11 @@ __all__ = ["AUTO_BAND_NNZ", "COLUMN_BLOCK", "FACTOR_CACHE_BYTES", "SOLVERS", "Fa
 
 #: The factorisations, in the order "auto" considers the sparse ones.
 SOLVERS = ("auto", "band", "pardiso", "superlu")
-#: "auto" takes the band while ``n (bw + 1)`` is at most this (measured crossover).
-AUTO_BAND_NNZ = 4_000_000
+#: "auto" takes the band while ``n (bw + 1)`` is at most this, by the sparse kind it would
+#: take otherwise (the measured crossovers: PARDISO was faster per step from the 4,168-DOF
+#: girder deck, n (bw + 1) = 8.5e5, alone and in batches of 16; SuperLU only on larger
+#: decks, and not in batches).
+AUTO_BAND_NNZ = {"pardiso": 500_000, "superlu": 4_000_000}
 #: Right-hand sides per block solve of the influence columns: SuperLU's multi-RHS solve
 #: slows down on wide blocks (measured up to 4x per column
 #: on wide blocks of a 31k-DOF deck).
@@ -281,9 +286,10 @@ def resolve_solver(solver: str | Sequence[str], n: int, bandwidth: int) -> str:
     s = _requested(solver)
     if s != "auto":
         return s
-    if n * (bandwidth + 1) <= AUTO_BAND_NNZ:
-        return "band"
-    return "pardiso" if "pardiso" in available_solvers() else "superlu"
+    band = n * (bandwidth + 1)
+    if "pardiso" in available_solvers():
+        return "band" if band <= AUTO_BAND_NNZ["pardiso"] else "pardiso"
+    return "band" if band <= AUTO_BAND_NNZ["superlu"] else "superlu"
 
 
 class Factor:
@@ -370,9 +376,16 @@ def _band(khat: sp.csr_matrix, perm: np.ndarray, bw: int) -> Factor:
 
 
 def _superlu(khat: sp.csr_matrix, bw: int) -> Factor:
-    lu = spla.splu(sp.csc_matrix(khat), permc_spec="MMD_AT_PLUS_A",
-                   options={"SymmetricMode": True})
+    """SuperLU with the minimum-degree ordering of ``A + A^T`` (symmetric mode); if that
+    fills more than the band would (it did on a girder deck: 7.3e6 entries against 1.6e6
+    with COLAMD), again with COLAMD, keeping the sparser one."""
+    a = sp.csc_matrix(khat)
+    lu = spla.splu(a, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
     nnz = lu.L.nnz + lu.U.nnz
+    if nnz > khat.shape[0] * (bw + 1):
+        lu2 = spla.splu(a, permc_spec="COLAMD")
+        if lu2.L.nnz + lu2.U.nnz < nnz:
+            lu, nnz = lu2, lu2.L.nnz + lu2.U.nnz
     return Factor("superlu", np.arange(khat.shape[0]), bw, np.zeros((1, 1)), nnz,
                   lu.solve, 12 * nnz)
 

@@ -195,8 +195,12 @@ def _worker_init() -> None:  # pragma: no cover - runs in worker processes
     Ctrl-C reaches every process of the terminal's foreground group: workers
     ignore SIGINT (the parent stops them), and take back the default SIGTERM
     action (a CLI's handler inherited through ``fork`` would print a traceback
-    in every worker when the parent stops the pool).
+    in every worker when the parent stops the pool). MKL (the ``pardiso`` solver of
+    large decks) runs one thread per worker unless ``MKL_NUM_THREADS`` is set: the pool
+    already has a worker per core, and MKL's default of a thread per core in every worker
+    oversubscribes them.
     """
+    os.environ.setdefault("MKL_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
