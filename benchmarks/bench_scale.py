@@ -26,8 +26,10 @@
 ``python benchmarks/bench_scale.py numba``
     The first call of every numba kernel of the project in a FRESH process with a warm
     on-disk cache (a first process fills it): per public entry that runs the kernels,
-    first-call time minus second-call time (= cache load + dispatch); ``import numba``
-    (done before, printed on its own) excluded.
+    first-call time minus second-call time (= cache load + dispatch), with the kernels
+    first in the process and after another group's kernel (numba's once-per-process
+    start-up excluded); ``import numba`` (done before, printed on its own) excluded. Then
+    the first ``method="fft"`` surface of a process (no numba: the cell-variance plan).
 
 The figures are written by hand into the ``bench_scale`` section of ``RESULTS.md``.
 """
@@ -143,50 +145,118 @@ def bench_batch(ks: list[int]) -> None:
                   f"{err:.1e} |")
 
 
-#: (label, kernels, setup, call): the call is timed twice in a fresh process
+#: (label, setup, call) of each kernel group: the call is timed twice in a fresh process
 NUMBA_CASES = (
     ("coupled solver (`_solver_kernel`: run, sample, contact_step, band_solve, "
-     "band_solve_multi, ...)", "vbi_backends.backends._solver_kernel",
+     "band_solve_multi, ...)",
      "import vbi_backends as vbi\n"
      "br = vbi.bridges.beam(20.0, damping=0.02)\n"
      "sc = vbi.Scenario(bridge=br, vehicle=vbi.vehicles.h20_44(), speed=20.0)",
      "vbi.simulate(sc, backend='planar')"),
-    ("IRI (`iri._relative_slope_kernel`)", "roadsurf.iri",
+    ("IRI (`iri._relative_slope_kernel`)",
      "import roadsurf as rs\np = rs.profile(rs.ISO8608('C'), 200.0, 0.05, seed=1)",
      "rs.iri(p)"),
-    ("harmonic synthesis (`profiles._harmonic_kernel_py`)", "roadsurf.profiles",
+    ("harmonic synthesis (`profiles._harmonic_kernel_py`)",
      "import numpy as np\nfrom roadsurf.profiles import harmonic_synthesize\n"
      "x = np.linspace(0, 10, 100); f = np.linspace(0.1, 1, 8); c = np.ones(8) + 0j",
      "harmonic_synthesize(x, f, c)"),
-    ("2D surface, points (`surface._sum_points`)", "roadsurf.surface",
+    ("2D surface, points (`randomization._sum_points`, parallel)",
      "import numpy as np\nimport roadsurf as rs\n"
      "x = np.linspace(0, 10, 50); y = np.zeros(50)",
      "rs.surface_at(rs.ISO8608('C'), x, y, seed=1, grid=False)"),
-    ("2D surface, grid (`surface._sum_grid` / `_sum_rows`)", "roadsurf.surface",
-     "import roadsurf as rs",
-     "rs.surface(rs.ISO8608('C'), 10.0, 2.0, 0.1, seed=1)"),
+    ("2D surface, grid, uniform x (`randomization._sum_rows`, parallel)",
+     "import numpy as np\nimport roadsurf as rs\n"
+     "x = np.arange(0.0, 10.0, 0.1); y = np.linspace(-1.0, 1.0, 5)",
+     "rs.surface_at(rs.ISO8608('C'), x, y, seed=1)"),
+    ("2D surface, grid, other x (`randomization._sum_grid`, parallel)",
+     "import numpy as np\nimport roadsurf as rs\n"
+     "x = np.sort(np.random.default_rng(0).uniform(0.0, 10.0, 100)); "
+     "y = np.linspace(-1.0, 1.0, 5)",
+     "rs.surface_at(rs.ISO8608('C'), x, y, seed=1)"),
 )
 
+_NUMBA_CHILD = """\
+import time
+import numba
+{prior_setup}
+{prior}
+{setup}
+t0 = time.perf_counter(); {call}; t1 = time.perf_counter()
+{call}; t2 = time.perf_counter()
+try:
+    layer = numba.threading_layer()
+except ValueError:   # no parallel kernel ran
+    layer = "-"
+print(t1 - t0, t2 - t1, layer)
+"""
 
-def bench_numba() -> None:
-    """Print the first-call overhead of each kernel group in a fresh process."""
+
+def _fresh_first_call(setup: str, call: str, prior: tuple[str, str] = ("", "")) -> list[str]:
+    """``[first, second, threading layer]`` of ``call`` in a fresh process (after ``prior``)."""
     import subprocess
 
-    child = ("import time\nimport numba\n{setup}\n"
-             "t0 = time.perf_counter(); {call}; t1 = time.perf_counter()\n"
-             "{call}; t2 = time.perf_counter()\n"
-             "print(t1 - t0, t2 - t1)")
+    code = _NUMBA_CHILD.format(setup=setup, call=call, prior_setup=prior[0], prior=prior[1])
+    return subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                          text=True).stdout.split()[-3:]
+
+
+def bench_numba(repeat: int = 3) -> None:
+    """Print the first-call overhead of each kernel group in a fresh process (best of ``repeat``).
+
+    Two figures per group, each first call minus second call in a fresh process with
+    a warm on-disk cache: the group's kernels called first in the process (so they pay
+    numba's once-per-process start-up, the CPU target's typing and lowering registries,
+    whichever kernel comes first), and after one other group's kernel (the marginal
+    cost of loading this group's kernels from the cache and dispatching them). Then the
+    ``method="fft"`` surface, which runs no numba kernel: its first call is the
+    cell-variance plan (cached per spectrum and grid in the process).
+    """
+    import subprocess
+
     t_imp = subprocess.run([sys.executable, "-c", "import time; t = time.perf_counter(); "
                             "import numba; print(time.perf_counter() - t)"], check=True,
                            capture_output=True, text=True).stdout.split()[-1]
     print(f"import numba: {float(t_imp):.3f} s")
-    for label, _mod, setup, call in NUMBA_CASES:
-        code = child.format(setup=setup, call=call)
-        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
-        out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
-                             text=True).stdout.split()
-        first, second = float(out[-2]), float(out[-1])
-        print(f"| {label} | {first:.3f} | {second:.3f} | {first - second:.3f} |")
+    print("| kernels | first call (s) | second call (s) | overhead, first kernel "
+          "(s) | overhead after another kernel (s) | threading layer |")
+    print("|---|---|---|---|---|---|")
+    for i, (label, setup, call) in enumerate(NUMBA_CASES):
+        other = NUMBA_CASES[2 if i == 1 else 1]
+        _fresh_first_call(setup, call, other[1:])    # fills the on-disk caches
+        alone = [_fresh_first_call(setup, call) for _ in range(repeat)]
+        after = [_fresh_first_call(setup, call, other[1:]) for _ in range(repeat)]
+        first, second, layer = min(alone, key=lambda r: float(r[0]) - float(r[1]))
+        over_after = min(float(r[0]) - float(r[1]) for r in after)
+        print(f"| {label} | {float(first):.3f} | {float(second):.3f} | "
+              f"{float(first) - float(second):.3f} | {over_after:.3f} | {layer} |")
+    bench_fft_first_call()
+
+
+def bench_fft_first_call(length: float = 10.0, width: float = 2.0, dx: float = 0.1) -> None:
+    """Print the first ``rs.surface(..., method="fft")`` call of a fresh process, split.
+
+    First call (plan + synthesis), the same call with the plan cache cleared (cold plan
+    in a warm process), and with the plan cached; the plan's cells (ISO 8608 class C).
+    """
+    import subprocess
+
+    code = ("import time\nimport numba\nimport roadsurf as rs\n"
+            "from roadsurf.surface_fft import clear_plan_cache, fft_plan\n"
+            f"a = (rs.ISO8608('C'), {length!r}, {width!r}, {dx!r})\n"
+            "ts = []\n"
+            "for clear in (False, True, False):\n"
+            "    if clear:\n"
+            "        clear_plan_cache()\n"
+            "    t = time.perf_counter(); s = rs.surface(*a, seed=1)\n"
+            "    ts.append(time.perf_counter() - t)\n"
+            f"p = fft_plan(rs.ISO8608('C'), s.x.size, {dx!r}, {width!r})\n"
+            "print(*ts, p.var.size)")
+    first, cold, cached, cells = subprocess.run(
+        [sys.executable, "-c", code], check=True, capture_output=True,
+        text=True).stdout.split()[-4:]
+    print(f"rs.surface(ISO8608('C'), {length:g}, {width:g}, {dx:g}) (method='fft', no numba; "
+          f"plan of {int(cells):,} cells): first call {float(first):.3f} s, cold plan again "
+          f"{float(cold):.3f} s, cached plan {float(cached):.3f} s")
 
 
 if __name__ == "__main__":

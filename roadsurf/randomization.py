@@ -248,6 +248,17 @@ def _uniform_step(x: np.ndarray, rtol: float = 1e-9) -> float | None:
     return dx
 
 
+def _kernel_array(a: Any) -> np.ndarray:
+    """``a`` as the one array type the kernels are compiled for: float64, C-contiguous,
+    writeable (a copy only if needed; same values).
+
+    Read-only inputs (the arrays of a ``Surface``, ``Profile`` or ``Tracks``, memory
+    maps, broadcast views) would otherwise make numba compile, and cache, another
+    specialisation of each kernel (~1 s per kernel, once per machine).
+    """
+    return np.require(a, dtype=np.float64, requirements=["C", "W"])
+
+
 def evaluate_modes(modes: Modes, x: Any, y: Any, *, grid: bool = True) -> np.ndarray:
     """Sum the plane waves ``modes`` at the given points (numba, parallel).
 
@@ -268,9 +279,8 @@ def evaluate_modes(modes: Modes, x: Any, y: Any, *, grid: bool = True) -> np.nda
     ndarray
         Heights, m.
     """
-    sum_points, sum_rows, sum_grid = _sum_points, _sum_rows, _sum_grid
-    args = (np.ascontiguousarray(modes.k1, dtype=float), np.ascontiguousarray(modes.k2, float),
-            np.ascontiguousarray(modes.a, float), np.ascontiguousarray(modes.b, float))
+    args = (_kernel_array(modes.k1), _kernel_array(modes.k2), _kernel_array(modes.a),
+            _kernel_array(modes.b))
     if grid:
         xa = check_finite_array("x", x, ndim=1)
         ya = check_finite_array("y", y, ndim=1)
@@ -279,9 +289,9 @@ def evaluate_modes(modes: Modes, x: Any, y: Any, *, grid: bool = True) -> np.nda
             return out
         dx = _uniform_step(xa)
         if dx is not None:
-            sum_rows(float(xa[0]), float(dx), int(xa.size), np.ascontiguousarray(ya), *args, out)
+            _sum_rows(float(xa[0]), float(dx), int(xa.size), _kernel_array(ya), *args, out)
         else:
-            sum_grid(np.ascontiguousarray(xa), np.ascontiguousarray(ya), *args, out)
+            _sum_grid(_kernel_array(xa), _kernel_array(ya), *args, out)
         return out
     xa = check_finite_array("x", x)
     ya = check_finite_array("y", y)
@@ -291,11 +301,11 @@ def evaluate_modes(modes: Modes, x: Any, y: Any, *, grid: bool = True) -> np.nda
         raise ValueError(f"x and y must broadcast together with grid=False; got shapes "
                          f"{xa.shape} and {ya.shape}") from None
     shape = xb.shape
-    xf = np.ascontiguousarray(xb).ravel()
-    yf = np.ascontiguousarray(yb).ravel()
+    xf = _kernel_array(xb.ravel())
+    yf = _kernel_array(yb.ravel())
     out = np.empty(xf.size)
     if xf.size:
-        sum_points(xf, yf, *args, out)
+        _sum_points(xf, yf, *args, out)
     return out.reshape(shape)
 
 
