@@ -48,6 +48,80 @@ def _s2r_table(iso: IsotropicSpectrum) -> tuple[np.ndarray, np.ndarray]:
     return np.log(k), g
 
 
+#: Cells per block of rows in :func:`cell_variances` (temporaries of ~0.5 MB each).
+_BLOCK_CELLS = 1 << 16
+
+
+class _SmoothQuadrature:
+    """The cell classification and the Gauss-Legendre rule of :func:`cell_variances`,
+    applied to blocks of rows of the grid (see there for the rule)."""
+
+    def __init__(self, iso: IsotropicSpectrum, e1: np.ndarray, e2: np.ndarray,
+                 h: float) -> None:
+        self.iso, self.h = iso, h
+        a1, b1 = e1[:-1], e1[1:]
+        a2, b2 = e2[:-1], e2[1:]
+        self.near1 = np.where((a1 <= 0) & (b1 >= 0), 0.0, np.minimum(np.abs(a1), np.abs(b1)))
+        self.far1 = np.maximum(np.abs(a1), np.abs(b1))
+        self.near2 = np.where((a2 <= 0) & (b2 >= 0), 0.0, np.minimum(np.abs(a2), np.abs(b2)))
+        self.far2 = np.maximum(np.abs(a2), np.abs(b2))
+        self.c1, self.d1 = 0.5 * (a1 + b1), 0.5 * (b1 - a1)
+        self.c2, self.d2 = 0.5 * (a2 + b2), 0.5 * (b2 - a2)
+        self.kn = iso.kink_rings()
+        # (w + 1) / 3: the steepness of S2r ~ k^-(w+1) in the order tiers below
+        self.steep = max(1.0, (float(np.max(iso.slopes, initial=2.0)) + 1.0) / 3.0)
+        self._table: tuple[np.ndarray, np.ndarray] | None = None
+
+    def table(self) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`_s2r_table` of the spectrum, computed on first use."""
+        if self._table is None:
+            self._table = _s2r_table(self.iso)
+        return self._table
+
+    def fill(self, out: np.ndarray, j0: int, j1: int) -> np.ndarray:
+        """Integrate the smooth cells of rows ``j0:j1`` into ``out``; return the
+        mask ``(j1 - j0, n1)`` of the special cells (left to the exact integrals)."""
+        iso, h = self.iso, self.h
+        n_min, n_out = iso.n_min, iso.n_outer
+        r_lo = np.hypot(self.near2[j0:j1, None], self.near1[None, :])
+        r_hi = np.hypot(self.far2[j0:j1, None], self.far1[None, :])
+        active = (r_hi > n_min) & (r_lo < n_out)
+        special = active & ((r_lo < max(n_min, 6.0 * h)) | (r_hi > n_out - 3.0 * h))
+        # rings where S2r has a kink (slope changes >= KINK_SPLIT of the piecewise power
+        # law; an unresolved smaller one shifts the cell's variance by ~ |dw| h / kappa
+        # <= 3e-3 |dw|): a ring kn meets the cell when r_lo - h < kn < r_hi + h
+        if self.kn.size:
+            near = (np.searchsorted(self.kn, r_hi + h)
+                    > np.searchsorted(self.kn, r_lo - h, side="right"))
+            special |= active & near
+        smooth = active & ~special
+        if not np.any(smooth):
+            return special
+        # Gauss-Legendre order by the distance (in cells) to the origin and to the outer
+        # ring, where S2r ~ k^-(w+1) and ~ (n_outer - k)^-1/2 vary: the tensor midpoint
+        # rule's relative error is ~0.4 (h/k)^2 (w = 2) and ~0.03 (h/d)^2 at ring
+        # distance d, the 2-point rule's ~0.02 (h/k)^4: all below ~4e-7 with these tiers
+        lk, g = self.table()
+        dist = np.minimum(r_lo / self.steep, 3.0 * (n_out - r_hi))
+        order = np.where(dist >= 1000.0 * h, 1, np.where(dist >= 40.0 * h, 2, 4))
+        c2, d2 = self.c2[j0:j1], self.d2[j0:j1]
+        for nodes in (1, 2, 4):
+            jj, ii = np.nonzero(smooth & (order == nodes))
+            if jj.size == 0:
+                continue
+            gx, gw = np.polynomial.legendre.leggauss(nodes)
+            q1 = self.c1[:, None] + self.d1[:, None] * gx[None, :]      # (n1, nodes)
+            q2 = c2[:, None] + d2[:, None] * gx[None, :]                # (rows, nodes)
+            acc = np.zeros(jj.size)
+            for p in range(nodes):
+                for q in range(nodes):
+                    kk = np.hypot(q1[ii, p], q2[jj, q])
+                    val = np.interp(np.log(kk), lk, g) / np.sqrt((n_out - kk) * (n_out + kk))
+                    acc += gw[p] * gw[q] * val
+            out[j0 + jj, ii] = acc * self.d1[ii] * d2[jj]
+        return special
+
+
 def cell_variances(iso: IsotropicSpectrum, k1_edges: Any, k2_edges: Any) -> np.ndarray:
     """Variance ``integral_cell S2 dk1 dk2`` of each cell of a wavenumber grid, m^2.
 
@@ -78,51 +152,18 @@ def cell_variances(iso: IsotropicSpectrum, k1_edges: Any, k2_edges: Any) -> np.n
         Cell variances, m^2.
     """
     e1, e2 = check_edges(k1_edges, k2_edges)
-    n_min, n_out = iso.n_min, iso.n_outer
-    a1, b1 = e1[:-1], e1[1:]
-    a2, b2 = e2[:-1], e2[1:]
-    near1 = np.where((a1 <= 0) & (b1 >= 0), 0.0, np.minimum(np.abs(a1), np.abs(b1)))
-    far1 = np.maximum(np.abs(a1), np.abs(b1))
-    near2 = np.where((a2 <= 0) & (b2 >= 0), 0.0, np.minimum(np.abs(a2), np.abs(b2)))
-    far2 = np.maximum(np.abs(a2), np.abs(b2))
-    r_lo = np.hypot(near2[:, None], near1[None, :])
-    r_hi = np.hypot(far2[:, None], far1[None, :])
     h = max(float(np.max(np.diff(e1))), float(np.max(np.diff(e2))))
-    active = (r_hi > n_min) & (r_lo < n_out)
-    special = active & ((r_lo < max(n_min, 6.0 * h)) | (r_hi > n_out - 3.0 * h))
-    # rings where S2r has a kink (slope changes >= KINK_SPLIT of the piecewise power law;
-    # an unresolved smaller one shifts the cell's variance by ~ |dw| h / kappa <= 3e-3 |dw|):
-    # a ring kn meets the cell when r_lo - h < kn < r_hi + h (vectorised over the rings)
-    kn = iso.kink_rings()
-    near = np.searchsorted(kn, r_hi + h) > np.searchsorted(kn, r_lo - h, side="right")
-    special |= active & near
-    smooth = active & ~special
-    out = np.zeros(r_lo.shape)
-    if np.any(smooth):
-        # Gauss-Legendre order by the distance (in cells) to the origin and to the outer
-        # ring, where S2r ~ k^-(w+1) and ~ (n_outer - k)^-1/2 vary: the tensor midpoint
-        # rule's relative error is ~0.4 (h/k)^2 (w = 2) and ~0.03 (h/d)^2 at ring
-        # distance d, the 2-point rule's ~0.02 (h/k)^4: all below ~4e-7 with these tiers
-        lk, g = _s2r_table(iso)
-        steep = max(1.0, (float(np.max(iso.slopes, initial=2.0)) + 1.0) / 3.0)  # (w + 1) / 3
-        dist = np.minimum(r_lo / steep, 3.0 * (n_out - r_hi))
-        order = np.where(dist >= 1000.0 * h, 1, np.where(dist >= 40.0 * h, 2, 4))
-        c1, d1 = 0.5 * (a1 + b1), 0.5 * (b1 - a1)
-        c2, d2 = 0.5 * (a2 + b2), 0.5 * (b2 - a2)
-        for nodes in (1, 2, 4):
-            jj, ii = np.nonzero(smooth & (order == nodes))
-            if jj.size == 0:
-                continue
-            gx, gw = np.polynomial.legendre.leggauss(nodes)
-            q1 = c1[:, None] + d1[:, None] * gx[None, :]          # (n1, nodes)
-            q2 = c2[:, None] + d2[:, None] * gx[None, :]          # (n2, nodes)
-            acc = np.zeros(jj.size)
-            for p in range(nodes):
-                for q in range(nodes):
-                    kk = np.hypot(q1[ii, p], q2[jj, q])
-                    val = np.interp(np.log(kk), lk, g) / np.sqrt((n_out - kk) * (n_out + kk))
-                    acc += gw[p] * gw[q] * val
-            out[jj, ii] = acc * d1[ii] * d2[jj]
+    n1, n2 = e1.size - 1, e2.size - 1
+    out = np.zeros((n2, n1))
+    special = np.zeros((n2, n1), dtype=bool)
+    quad = _SmoothQuadrature(iso, e1, e2, h)
+    # blocks of rows of ~_BLOCK_CELLS cells: every cell's arithmetic is the same as on
+    # the whole grid (elementwise), but the temporaries stay in cache (a 4.5e6-cell plan:
+    # 1.6 s -> 0.6 s on the first call of a process, where the whole-grid temporaries
+    # were fresh pages)
+    step = max(1, _BLOCK_CELLS // n1)
+    for j0 in range(0, n2, step):
+        special[j0:j0 + step] = quad.fill(out, j0, min(n2, j0 + step))
     # exact cell integrals on blocks of 16 columns x contiguous runs of special rows
     # (few calls: the per-call overhead of cell_integral dominates otherwise)
     cols = np.flatnonzero(special.any(axis=0))

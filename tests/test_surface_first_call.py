@@ -1,7 +1,8 @@
 """First call of the 2D-surface code in a process (issue 16, goal 5): one compiled
 specialisation per randomization kernel, whatever arrays the caller passes, so that a
-fresh process only loads the on-disk cache; and the values unchanged by the changes
-made for speed (same bits).
+fresh process only loads the on-disk cache; and the FFT plan's cell variances, computed
+by blocks of rows for speed, unchanged (same bits for any block size; surfaces equal to
+values saved before the change).
 
 Speed itself is measured in ``benchmarks/bench_scale.py numba``, not here.
 """
@@ -12,7 +13,8 @@ import numpy as np
 import pytest
 
 import roadsurf as rs
-from roadsurf import randomization
+from roadsurf import randomization, surface_fft
+from roadsurf.isotropic import isotropic_spectrum
 from roadsurf.randomization import evaluate_modes as evaluate
 
 
@@ -54,3 +56,60 @@ def test_kernels_have_one_specialisation_whatever_the_inputs(modes):
     for kernel in (randomization._sum_rows, randomization._sum_grid,
                    randomization._sum_points):
         assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+
+
+# ----------------------------------------------------------------------------
+# The FFT plan's cell variances, computed by blocks of rows
+# ----------------------------------------------------------------------------
+
+SPECTRA = {"iso_c": rs.ISO8608("C"), "two_slope": rs.TwoSlopePSD(gd0=1e-4),
+           "tabulated": rs.TabulatedPSD([0.01, 0.05, 0.3, 3.0], [1e-2, 1e-3, 1e-5, 1e-8])}
+
+
+@pytest.mark.parametrize("name", sorted(SPECTRA))
+def test_cell_variances_same_bits_whatever_the_blocks(name, monkeypatch):
+    # one block = the whole grid (the former single pass); one row per block; ragged
+    # blocks. The grid holds the origin, the n_min cut, the kink rings of the two-slope
+    # and tabulated spectra and the singular n_outer ring (all cell classes)
+    psd = SPECTRA[name]
+    iso = isotropic_spectrum(psd)
+    lx, ly = 291.0, 99.0
+    e1 = (np.arange(0, int(psd.n_max * lx) + 2) - 0.5) / lx
+    e1[-1] = min(e1[-1], psd.n_max)
+    e2 = (np.arange(-300, 302) - 0.5) / ly
+    whole = None
+    for block in (10**9, 1, 7777):
+        monkeypatch.setattr(surface_fft, "_BLOCK_CELLS", block)
+        v = surface_fft.cell_variances(iso, e1, e2)
+        if whole is None:
+            whole = v
+        np.testing.assert_array_equal(v, whole)
+    assert np.count_nonzero(whole) > 0.9 * whole.size
+
+
+#: Values of ``rs.surface(psd, length, width, dx, seed=seed)`` (method "fft") computed
+#: before the plan was blocked (commit 289c174): z[0, :3], z[-1, -3:], sum(z^2)
+SAVED = [
+    ("iso_c", 10.0, 2.0, 0.1, 1, (21, 101),
+     [0.017863296607924593, 0.019749500517417567, 0.020664852636537296],
+     [-0.012621346721389082, -0.01472873341136725, -0.015995847358447154],
+     0.45415933035983214),
+    ("tabulated", 20.0, 1.0, 0.1, 1, (11, 201),
+     [-0.011390141953597418, -0.010969281907289855, -0.010737810824978829],
+     [0.024501241188282164, 0.024146824933691535, 0.0234971297184502],
+     0.808799070253805),
+]
+
+
+@pytest.mark.parametrize("case", SAVED, ids=[c[0] for c in SAVED])
+def test_fft_surface_unchanged(case):
+    name, length, width, dx, seed, shape, head, tail, sum_sq = case
+    surface_fft.clear_plan_cache()
+    z = rs.surface(SPECTRA[name], length, width, dx, seed=seed).z
+    # bit-identical on the machine that saved them (checked there); rtol 1e-12 leaves
+    # room for another CPU's libm / SIMD rounding (1e-16 per operation, ~1e3 terms),
+    # far below what any change of the cell variances or the draw order would move
+    assert z.shape == shape
+    np.testing.assert_allclose(z[0, :3], head, rtol=1e-12)
+    np.testing.assert_allclose(z[-1, -3:], tail, rtol=1e-12)
+    np.testing.assert_allclose(np.sum(z * z), sum_sq, rtol=1e-12)
