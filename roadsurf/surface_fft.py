@@ -306,6 +306,27 @@ def fft_plan(psd: RoadPSD, nx: int, dx: float, width: float, pad: float = DEFAUL
     return _fft_plan_cached(iso.psd, int(nx), dx, width, check_pad(pad), iso.n_outer)
 
 
+def _coefficients(plan: FFTPlan, rng: np.random.Generator) -> np.ndarray:
+    """The complex cell coefficients of :func:`fft_synthesize` (its draw order),
+    ``(2 j_max + 1, i_max + 1)``.
+
+    The two planes of ``xi`` are drawn one after the other into one buffer (the same
+    stream as one ``(2, ...)`` draw) and combined in place: the same values as
+    ``sqrt(var / 2) * (xi[0] + 1j * xi[1])`` with half the temporaries, which on a
+    large plan were fresh pages on the first call of a process.
+    """
+    xi = rng.standard_normal(plan.var.shape)
+    coef = np.empty(plan.var.shape, dtype=complex)
+    coef.real = xi
+    rng.standard_normal(out=xi)
+    coef.imag = xi
+    np.multiply(plan.var, 0.5, out=xi)
+    np.sqrt(xi, out=xi)
+    np.multiply(coef, xi, out=coef)
+    coef[: plan.j_max + 1, 0] = 0.0                        # keep one of k, -k on i = 0
+    return coef
+
+
 def fft_synthesize(plan: FFTPlan, y: Any, rng: np.random.Generator) -> np.ndarray:
     """Heights ``(ny, nx)`` at ``x = i dx`` and lateral positions ``y`` (FFT method).
 
@@ -337,11 +358,8 @@ def fft_synthesize(plan: FFTPlan, y: Any, rng: np.random.Generator) -> np.ndarra
     if ya[-1] - ya[0] > plan.width * (1.0 + 1e-9) + 1e-12:
         raise ValueError(f"y spans {ya[-1] - ya[0]:.6g} m, more than the plan's width "
                          f"{plan.width:.6g} m (its lateral padding would be too small)")
-    n_fft, nx, i_max, j_max = plan.n_fft, plan.nx, plan.i_max, plan.j_max
-    xi = rng.standard_normal((2, 2 * j_max + 1, i_max + 1))
-    coef = np.sqrt(0.5 * plan.var) * (xi[0] + 1j * xi[1])
-    coef[: j_max + 1, 0] = 0.0                             # keep one of k, -k on i = 0
-    del xi
+    n_fft, nx, i_max = plan.n_fft, plan.nx, plan.i_max
+    coef = _coefficients(plan, rng)
     k2 = plan.k2
     yc = 0.5 * (ya[0] + ya[-1])                           # phase origin: centre line
     ny = ya.size
