@@ -229,11 +229,13 @@ def bench_numba(repeat: int = 3) -> None:
         over_after = min(float(r[0]) - float(r[1]) for r in after)
         print(f"| {label} | {float(first):.3f} | {float(second):.3f} | "
               f"{float(first) - float(second):.3f} | {over_after:.3f} | {layer} |")
-    bench_fft_first_call()
+    bench_fft_first_call(repeat=repeat)
 
 
-def bench_fft_first_call(length: float = 10.0, width: float = 2.0, dx: float = 0.1) -> None:
-    """Print the first ``rs.surface(..., method="fft")`` call of a fresh process, split.
+def bench_fft_first_call(length: float = 10.0, width: float = 2.0, dx: float = 0.1,
+                         repeat: int = 3) -> None:
+    """Print the first ``rs.surface(..., method="fft")`` call of a fresh process, split
+    (the process with the fastest first call of ``repeat``).
 
     First call (plan + synthesis), the same call with the plan cache cleared (cold plan
     in a warm process), and with the plan cached; the plan's cells (ISO 8608 class C).
@@ -251,9 +253,9 @@ def bench_fft_first_call(length: float = 10.0, width: float = 2.0, dx: float = 0
             "    ts.append(time.perf_counter() - t)\n"
             f"p = fft_plan(rs.ISO8608('C'), s.x.size, {dx!r}, {width!r})\n"
             "print(*ts, p.var.size)")
-    first, cold, cached, cells = subprocess.run(
-        [sys.executable, "-c", code], check=True, capture_output=True,
-        text=True).stdout.split()[-4:]
+    runs = [subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                           text=True).stdout.split()[-4:] for _ in range(repeat)]
+    first, cold, cached, cells = min(runs, key=lambda r: float(r[0]))
     print(f"rs.surface(ISO8608('C'), {length:g}, {width:g}, {dx:g}) (method='fft', no numba; "
           f"plan of {int(cells):,} cells): first call {float(first):.3f} s, cold plan again "
           f"{float(cold):.3f} s, cached plan {float(cached):.3f} s")

@@ -158,9 +158,9 @@ def cell_variances(iso: IsotropicSpectrum, k1_edges: Any, k2_edges: Any) -> np.n
     special = np.zeros((n2, n1), dtype=bool)
     quad = _SmoothQuadrature(iso, e1, e2, h)
     # blocks of rows of ~_BLOCK_CELLS cells: every cell's arithmetic is the same as on
-    # the whole grid (elementwise), but the temporaries stay in cache (a 4.5e6-cell plan:
-    # 1.6 s -> 0.6 s on the first call of a process, where the whole-grid temporaries
-    # were fresh pages)
+    # the whole grid (elementwise), but the temporaries stay in cache (a 4.5e6-cell plan
+    # in about half the time, most on the first call of a process, where the whole-grid
+    # temporaries were fresh pages: benchmarks/RESULTS.md, bench_scale numba)
     step = max(1, _BLOCK_CELLS // n1)
     for j0 in range(0, n2, step):
         special[j0:j0 + step] = quad.fill(out, j0, min(n2, j0 + step))
