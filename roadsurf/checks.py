@@ -574,8 +574,9 @@ def surface_bytes(psd: Any, length: Any, width: Any, dx: Any, dy: Any = None, *,
     returned copy) plus the wavenumber cells of the half plane
     ``0 <= k1 <= n_max``, ``|k2| <= n_outer`` (the 2D spectrum's outer band,
     default ``n_max``) of the padded periods, ``~ 2 n_max n_outer Lx Ly`` of
-    them, at 96 B each (variance, complex coefficients, lateral DFT terms;
-    measured 70-82 B).
+    them, at 40 B each (variance 8, complex coefficients 16, one plane of the
+    normal draws 8, lateral DFT terms; measured 32-35 B, 83-86 B before the
+    plan was computed by blocks and the coefficients in place).
     ``randomization``: :func:`points_bytes` of the grid plus the returned copy
     (measured 17 B per point). Fixed tables (tens of MB) are not counted.
     """
@@ -601,7 +602,7 @@ def surface_bytes(psd: Any, length: Any, width: Any, dx: Any, dy: Any = None, *,
     ly = width_f + pad / n_min
     k_outer = n_max if n_outer is None or not math.isfinite(float(n_outer)) else float(n_outer)
     cells = 2.0 * n_max * max(k_outer, n_max) * lx * ly
-    return 16.0 * points + 96.0 * cells, points
+    return 16.0 * points + 40.0 * cells, points
 
 
 def _count(x: Any) -> float:
