@@ -2,7 +2,8 @@
 specialisation per randomization kernel, whatever arrays the caller passes, so that a
 fresh process only loads the on-disk cache; and the FFT plan's cell variances, computed
 by blocks of rows for speed, unchanged (same bits for any block size; surfaces equal to
-values saved before the change).
+values saved before the change); the kernels' values the same under any numba threading
+layer.
 
 Speed itself is measured in ``benchmarks/bench_scale.py numba``, not here.
 """
@@ -113,3 +114,38 @@ def test_fft_surface_unchanged(case):
     np.testing.assert_allclose(z[0, :3], head, rtol=1e-12)
     np.testing.assert_allclose(z[-1, -3:], tail, rtol=1e-12)
     np.testing.assert_allclose(np.sum(z * z), sum_sq, rtol=1e-12)
+
+
+_LAYER_CHILD = """
+import hashlib, numpy as np, numba, roadsurf as rs
+from roadsurf.randomization import evaluate_modes, random_modes
+m = random_modes(rs.ISO8608("C"), 64, seed=3)
+x = np.arange(0.0, 60.0, 0.1)
+xn = np.sort(np.random.default_rng(0).uniform(0.0, 60.0, x.size))
+y = np.linspace(-1.0, 1.0, 7)
+h = hashlib.sha256()
+for z in (evaluate_modes(m, x, y), evaluate_modes(m, xn, y),
+          evaluate_modes(m, x, np.full(x.size, 0.3), grid=False)):
+    h.update(z.tobytes())
+print(numba.threading_layer(), h.hexdigest())
+"""
+
+
+def test_grid_values_do_not_depend_on_the_threading_layer(tmp_path):
+    # numba picks tbb when installed (the MKL extra brings it), else omp, else workqueue;
+    # each parallel iteration writes its own outputs (no reduction across threads), so
+    # every layer must give the same bits: the default against workqueue (always there)
+    import os
+    import subprocess
+    import sys
+
+    def run(env_extra: dict[str, str]) -> list[str]:
+        env = {**os.environ, **env_extra}
+        return subprocess.run([sys.executable, "-c", _LAYER_CHILD], check=True, env=env,
+                              capture_output=True, text=True, cwd=tmp_path).stdout.split()
+
+    env = {"PYTHONPATH": os.pathsep.join(sys.path)}
+    default = run(env)
+    queue = run({**env, "NUMBA_THREADING_LAYER": "workqueue"})
+    assert queue[0] == "workqueue"
+    assert default[1] == queue[1], (default, queue)
