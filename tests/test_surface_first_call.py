@@ -52,8 +52,11 @@ def test_kernels_have_one_specialisation_whatever_the_inputs(modes):
         evaluate(m, x.astype(np.float32), y.astype(np.float32))
         evaluate(m, xn.astype(np.float32), np.arange(3))
         evaluate(m, x.astype(np.float32), np.zeros(x.size, np.float32), grid=False)
-    np.testing.assert_array_equal(evaluate(ro, _read_only(x), _read_only(y)),
-                                  ref_rows)
+    # a Surface's own (read-only) grid, as a user would pass it
+    surf = rs.surface(rs.ISO8608("C"), 12.7, 1.8, 0.1, seed=1, method="randomization")
+    assert not surf.x.flags.writeable
+    np.testing.assert_array_equal(evaluate(modes, surf.x, surf.y),
+                                  evaluate(modes, np.array(surf.x), np.array(surf.y)))
     for kernel in (randomization._sum_rows, randomization._sum_grid,
                    randomization._sum_points):
         assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
