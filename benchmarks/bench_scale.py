@@ -168,6 +168,16 @@ def bench_plot(out: str = "docs/figures/solver_scaling.png") -> None:
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     print(f"wrote {out}")
+    print("| DOF | solver | half-bandwidth | factor entries | factorise (s) | influence "
+          "columns: count / s | step (ms) | one back-sub (ms) | step / back-sub | crossing "
+          "(s) | peak RSS (MB) | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in sorted(recs, key=lambda r: (r["dof"], r["solver"])):
+        print(f"| {r['dof']:,} | {r['solver']} | {r['bandwidth']} | {r['factor_nnz']:,} | "
+              f"{r['factorise_s']:.2f} | {r['columns']} / {r['columns_s']:.2f} | "
+              f"{r['step_ms']:.2f} | {r['backsub_ms']:.2f} | "
+              f"{r['step_ms'] / r['backsub_ms']:.2f} | {r['crossing_s']:.1f} | "
+              f"{r['peak_rss_mb']:.0f} | {r['load']:.1f} |")
 
 
 def bench_batch(ks: list[int]) -> None:

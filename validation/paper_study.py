@@ -25,6 +25,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -242,6 +243,10 @@ def run(out: Path, figures: Path, *, quick: bool, workers: int | None = None,
             d = study_dict(bridge, cl, samples, speeds)
             study = st.Study.from_dict(d, source="validation/paper_study.py")
             folder = out / "study-runs" / study.name
+            # computed afresh: the store's fingerprint covers the study and the task
+            # function's name, not the backends' code, so a kept folder would resume
+            # results of an older solver into a report that says "measured by this run"
+            shutil.rmtree(folder, ignore_errors=True)
             folder.mkdir(parents=True, exist_ok=True)
             (folder / "study.toml").write_text(_toml(d))
             t0 = time.perf_counter()
