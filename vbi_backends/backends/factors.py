@@ -34,11 +34,11 @@ installed is used (``("pardiso", "superlu")`` allows the fallback; a single
 Memory: every kind is checked before factorising against
 :func:`vbi_backends.resources.memory_limit` (``VBI_MEMORY_LIMIT``) with
 :func:`factor_estimate`. For the band the count is exact; for the sparse kinds the RCM
-band ``n (bw + 1)`` is used as the estimate of the stored entries: an upper bound on
-finite-element decks (the fill-reducing orderings stored 0.2-0.75 of it in the
-measurements, from 8k to 200k DOF), so a deck is never let through that would not fit,
-at the price of refusing some that would. The factor's actual entries are reported in
-the results' metadata (``factor_nnz``).
+band ``n (bw + 1)`` is used as the estimate of the stored entries: an upper bound in
+every measurement (PARDISO stored 0.14-0.58 of it, SuperLU 0.32-0.99, on slabs of 2k to
+200k DOF; SuperLU switches to COLAMD when its first ordering fills more), not a theorem
+for every mesh. It may refuse a deck whose sparse factor would fit. The factor's actual
+entries are reported in the results' metadata (``factor_nnz``).
 
 Factors are cached per process by the content of the matrix (:func:`cached`): the
 crossings of a study cell (same deck, dt and alpha) factorise once per worker.
