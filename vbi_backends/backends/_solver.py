@@ -96,7 +96,7 @@ import scipy.sparse.linalg as spla
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
 from .base import SimulationOutput
-from .factors import SOLVERS, Factor, band_cholesky, factor_estimate, factorise
+from .factors import Factor, band_cholesky, check_solver, factor_estimate, factorise
 
 __all__ = ["band_cholesky", "default_output_points", "factor_estimate", "solve_coupled",
            "solve_coupled_batch"]
@@ -479,11 +479,7 @@ def _check_options(alpha: float, contact_stiffness: float | None, store_dofs: An
                          f"{influence_cache!r}")
     if store_dofs not in (True, False, "auto"):
         raise ValueError(f"store_dofs must be True, False or 'auto'; got {store_dofs!r}")
-    names = [solver] if isinstance(solver, str) else solver
-    if not isinstance(names, (list, tuple)) or not names or any(
-            s not in SOLVERS for s in names):
-        raise ValueError(f"solver must be one of {list(SOLVERS)} or a list of them in order "
-                         f"of preference; got {solver!r}")
+    check_solver(solver)
 
 
 def solve_coupled(scenario: Scenario, vehicles: Sequence[Vehicle], *, alpha: float = 0.0,

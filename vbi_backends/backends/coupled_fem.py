@@ -74,7 +74,7 @@ from ..scenario import Scenario
 from ..vehicles.model import BodySpec, SpringSpec, Vehicle, VehicleSpec, WheelSpec, build
 from ._solver import solve_coupled, solve_coupled_batch
 from .base import Backend, SimulationOutput
-from .factors import SOLVERS
+from .factors import check_solver
 
 __all__ = ["AUTO_PENALTY_FACTOR", "CoupledFEMBackend", "check_mesh", "with_contact_masses"]
 
@@ -171,12 +171,7 @@ class CoupledFEMBackend(Backend):
         if not isinstance(me, int) or me < 1:
             raise ValueError(f"option min_elements_per_span must be an integer >= 1; "
                              f"got {me!r}")
-        sv = o["solver"]
-        names = [sv] if isinstance(sv, str) else sv
-        if not isinstance(names, (list, tuple)) or not names or any(
-                n not in SOLVERS for n in names):
-            raise ValueError(f"option solver must be one of {list(SOLVERS)} or a list of "
-                             f"them in order of preference; got {sv!r}")
+        check_solver(o["solver"], "option solver")
 
     # ---- the vehicles and the penalty ---------------------------------------------------
     def reduce(self, vehicle: Vehicle) -> Vehicle:

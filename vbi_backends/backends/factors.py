@@ -61,8 +61,8 @@ from ..resources import ENV_VAR as MEMORY_ENV_VAR
 from ..resources import memory_limit
 
 __all__ = ["AUTO_BAND_NNZ", "COLUMN_BLOCK", "FACTOR_CACHE_BYTES", "SOLVERS", "Factor",
-           "available_solvers", "band_cholesky", "band_order", "cached", "factor_estimate",
-           "factorise", "resolve_solver"]
+           "available_solvers", "band_cholesky", "band_order", "cached", "check_solver",
+           "factor_estimate", "factorise", "resolve_solver"]
 
 #: The factorisations, in the order "auto" considers the sparse ones.
 SOLVERS = ("auto", "band", "pardiso", "superlu")
@@ -244,13 +244,21 @@ def available_solvers() -> list[str]:
             if s not in _EXTRAS or importlib.util.find_spec(_EXTRAS[s][0]) is not None]
 
 
+def check_solver(solver: Any, what: str = "solver") -> list[str]:
+    """The names of a ``solver`` request (a name of :data:`SOLVERS` or a non-empty list or
+    tuple of them), or ``ValueError`` naming ``what`` and the allowed values."""
+    names = [solver] if isinstance(solver, str) else solver
+    if not isinstance(names, (list, tuple)) or not names or any(
+            not isinstance(s, str) or s not in SOLVERS for s in names):
+        raise ValueError(f"{what} must be one of {list(SOLVERS)} or a list of them in order "
+                         f"of preference; got {solver!r}")
+    return list(names)
+
+
 def _requested(solver: str | Sequence[str]) -> str:
     """The first name of ``solver`` that is ``"auto"`` or installed (see
     :func:`resolve_solver`)."""
-    names = [solver] if isinstance(solver, str) else list(solver)
-    if not names or any(not isinstance(s, str) or s not in SOLVERS for s in names):
-        raise ValueError(f"solver must be one of {list(SOLVERS)} or a list of them in order "
-                         f"of preference; got {solver!r}")
+    names = check_solver(solver)
     have = available_solvers()
     for s in names:
         if s == "auto" or s in have:
