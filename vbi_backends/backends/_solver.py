@@ -365,13 +365,14 @@ class _InfluenceBlocks:
         return self.pool, zmap
 
 
-def _solve_static(a: sp.spmatrix, kind: str, name: str, b: np.ndarray) -> np.ndarray:
-    """``a^-1 b`` (``a`` = M or K, original DOF order): SuperLU with its default ordering
-    next to a band factor of ``Khat`` (as before the sparse kinds existed, so the band
-    path's results are unchanged), else the sparse factor of the same kind (cached)."""
+def _static_solver(a: sp.spmatrix, kind: str, name: str) -> Any:
+    """``b -> a^-1 b`` (``a`` = M or K, original DOF order), factorised once: SuperLU with
+    its default ordering next to a band factor of ``Khat`` (as before the sparse kinds
+    existed, so the band path's results are unchanged), else the sparse factor of the
+    same kind (cached)."""
     if kind == "band":
-        return spla.splu(sp.csc_matrix(a)).solve(b)
-    return factorise(a, kind, name).solve_original(b)
+        return spla.splu(sp.csc_matrix(a)).solve
+    return factorise(a, kind, name).solve_original
 
 
 def _initial_state(br: Any, wh: _Wheels, N: sp.csr_matrix, fac: Factor,
@@ -392,8 +393,8 @@ def _initial_state(br: Any, wh: _Wheels, N: sp.csr_matrix, fac: Factor,
     f0 = -(N[:wh.P0.size].T @ P)
     if loads is not None:
         f0 = f0 + loads[0].toarray().ravel()
-    a = (_solve_static(br.M, fac.kind, "the bridge mass matrix M",
-                       np.asarray(f0, dtype=float)) if np.any(f0) else np.zeros(nb))
+    a = (_static_solver(br.M, fac.kind, "the bridge mass matrix M")(
+        np.asarray(f0, dtype=float)) if np.any(f0) else np.zeros(nb))
     return (np.zeros(nb), np.zeros(nb), np.ascontiguousarray(a[fac.perm]), q, np.zeros(nv),
             qdd, P, contact)
 
@@ -454,12 +455,13 @@ def _quasi_static(br: Any, rows: _DeckRows, P0: np.ndarray, nt: int,
     (nt, n_mom) under the static wheel loads (and the known deck loads)."""
     nw = P0.size
     out = []
+    solve_k = None
     for rows_out in (rows.Nout, rows.Nmom):
         if rows_out.shape[0] == 0:
             out.append(np.zeros((nt, 0)))
             continue
-        g = _solve_static(br.K, solver, "the bridge stiffness matrix K",
-                          np.asarray(rows_out.T.toarray(), dtype=float))
+        solve_k = solve_k or _static_solver(br.K, solver, "the bridge stiffness matrix K")
+        g = solve_k(np.asarray(rows_out.T.toarray(), dtype=float))
         s = -np.einsum("twk,w->tk", np.asarray(rows.N @ g).reshape(nt, nw, -1), P0)
         if loads is not None:
             s += np.asarray(loads @ g)

@@ -239,14 +239,37 @@ def _check_memory(n: int, bw: int, kind: str) -> None:
 
 
 def available_solvers() -> list[str]:
-    """The factorisations installed here (``"band"`` and ``"superlu"`` always)."""
+    """The factorisations installed here.
+
+    Returns
+    -------
+    list of str
+        ``"band"`` and ``"superlu"`` always; ``"pardiso"`` when ``pypardiso`` imports.
+    """
     return [s for s in SOLVERS[1:]
             if s not in _EXTRAS or importlib.util.find_spec(_EXTRAS[s][0]) is not None]
 
 
 def check_solver(solver: Any, what: str = "solver") -> list[str]:
-    """The names of a ``solver`` request (a name of :data:`SOLVERS` or a non-empty list or
-    tuple of them), or ``ValueError`` naming ``what`` and the allowed values."""
+    """Check a ``solver`` request.
+
+    Parameters
+    ----------
+    solver : str or list or tuple of str
+        A name of :data:`SOLVERS`, or a non-empty list or tuple of them.
+    what : str
+        How the error names the request (e.g. ``"option solver"``).
+
+    Returns
+    -------
+    list of str
+        The requested names, in order of preference.
+
+    Raises
+    ------
+    ValueError
+        Anything else, naming ``what`` and the allowed values.
+    """
     names = [solver] if isinstance(solver, str) else solver
     if not isinstance(names, (list, tuple)) or not names or any(
             not isinstance(s, str) or s not in SOLVERS for s in names):
@@ -332,6 +355,7 @@ class Factor:
 
     @property
     def n(self) -> int:
+        """The matrix size (DOFs)."""
         return self.perm.size
 
     def solve(self, B: np.ndarray, k0: int = 0) -> None:
