@@ -9,6 +9,7 @@ set (the rough roads below make some wheels lift off in some samples only).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import types
 
@@ -53,7 +54,10 @@ def _assert_close(a, b):
                                        err_msg=name)
 
 
-@pytest.mark.parametrize("backend, opts", [("coupled-fem", {}), ("modal", {"n_modes": 8})])
+@pytest.mark.parametrize("backend, opts", [
+    ("coupled-fem", {}), ("modal", {"n_modes": 8}),
+    ("coupled-fem", {"alpha": -0.1}),   # HHT: the alpha terms of the block right-hand side
+    ("planar", {}), ("vertical", {})])  # the deck's equivalent beam, one per batch
 def test_batch_equals_one_at_a_time(backend, opts):
     br = slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(20, 4), damping=0.02)
     scs = _scenarios(br, [0.002, 0.02, 0.006], bumps=[Bump(x=15.0, height=0.03,
@@ -66,6 +70,9 @@ def test_batch_equals_one_at_a_time(backend, opts):
     for a, b in zip(batch, singles):
         _assert_close(a, b)
         assert a.metadata["batch_size"] == 3
+    if backend in ("planar", "vertical"):   # one equivalent beam for the batch
+        assert batch[0]._bridge.dimension == 1
+        assert batch[0]._bridge is batch[1]._bridge is batch[2]._bridge
 
 
 def test_batch_influence_blocks_equal_whole_run():
@@ -101,3 +108,15 @@ def test_batch_refuses_a_different_cell():
     with pytest.raises(ValueError, match=r"scenarios\[1\] differs .* wheels \(y\)"):
         be.simulate_batch([a, e])
     assert be.simulate_batch([]) == []
+    # another truck with the same wheels (stiffer tyres): not simulated as the first one's
+    v0 = h20_44()
+    stiff = dataclasses.replace(v0, kt=1.5 * v0.kt)
+    f = Scenario(bridge=br, vehicle=stiff, speed=20.0, road=_road(5, 0.002),
+                 approach=10.0, dt=1e-3)
+    for name in ("coupled-fem", "planar"):
+        with pytest.raises(ValueError, match=r"scenarios\[1\] differs .* vehicles"):
+            get_backend(name)().simulate_batch([a, f])
+    # an equal vehicle built again is the same model: the batch runs
+    g = Scenario(bridge=br, vehicle=h20_44(), speed=20.0, road=_road(6, 0.002),
+                 approach=10.0, dt=1e-3)
+    assert len(be.simulate_batch([a, g])) == 2

@@ -53,6 +53,32 @@ def test_factor_solves_like_a_dense_solve(kind):
     assert np.allclose(cols, inv[[0, 5, 17]], rtol=0, atol=1e-12 * np.abs(inv).max())
 
 
+@pytest.mark.skipif("pardiso" not in SPARSE, reason="needs the pardiso extra")
+def test_pardiso_back_substitution_equals_pypardiso_solve():
+    # the direct phase-33 call of factors._pardiso (indices converted once) computes what
+    # pypardiso's public solve computes, bit for bit; without the solver attributes it
+    # falls back to that solve
+    import pypardiso
+
+    a = _spd(14, seed=5)
+    upper = sp.triu(a, format="csr")
+    upper.sort_indices()
+    ps = pypardiso.PyPardisoSolver(mtype=2)
+    ps.factorize(upper)
+    b = np.random.default_rng(1).standard_normal((a.shape[0], 5))
+    lean = factors._pardiso_solve_phase(ps, upper)
+    ref = ps.solve(upper, b.copy())
+    for rhs in (b, np.ascontiguousarray(b[:, :1]), b[:, 2]):   # block, one column, 1D
+        assert np.array_equal(lean(rhs.copy()), ps.solve(upper, rhs.copy()))
+
+    class Bare:   # no libmkl / pt / iparm: the public solve
+        def solve(self, A, B):
+            return ps.solve(A, B)
+
+    assert np.array_equal(factors._pardiso_solve_phase(Bare(), upper)(b.copy()), ref)
+    ps.free_memory(everything=True)
+
+
 def test_sparse_factor_of_an_indefinite_matrix_is_refused():
     a = _spd() - 5.0 * sp.identity(18 * 18)   # eigenvalues down to about -4.9
     with pytest.raises(ValueError, match="not positive definite"):

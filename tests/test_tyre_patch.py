@@ -70,6 +70,27 @@ def test_patch_average_matches_dense_quadrature():
         assert z[0] == pytest.approx(dense_patch_mean(road, x, y, L, W), abs=2e-7)
 
 
+def test_patch_over_many_lines_is_the_weighted_sum_of_single_line_readings():
+    # road_elevation reads the lateral-weighted line once (linearity); the reference reads
+    # every line as a one-line road and sums with the public lateral_weights: equal to
+    # round-off (1e-14 of the road's range: a few sums in another order)
+    road = surface(seed=11)
+    x = np.linspace(3.0, 35.0, 801)
+    for y, L, W in [(0.412, 0.254, 0.508), (-0.915, 0.3, 0.2), (1.0, 0.0, 0.35)]:
+        z, dz = road_elevation(road, (), x, np.full(x.size, y), L, W)
+        wts = lateral_weights(road.y, y, W)
+        assert np.count_nonzero(wts) >= 4
+        zr, dzr = np.zeros(x.size), np.zeros(x.size)
+        for k in np.flatnonzero(wts):
+            one = types.SimpleNamespace(x=road.x, z=road.z[k])
+            a, b = road_elevation(one, (), x, np.zeros(x.size), L, 0.0)
+            zr += wts[k] * a
+            dzr += wts[k] * b
+        scale = np.ptp(road.z)
+        np.testing.assert_allclose(z, zr, rtol=0, atol=1e-14 * scale)
+        np.testing.assert_allclose(dz, dzr, rtol=0, atol=1e-12 * np.max(np.abs(dzr)))
+
+
 def test_wide_patch_on_a_laterally_uniform_road_is_the_longitudinal_average():
     base = surface()
     z0 = base.z[0]

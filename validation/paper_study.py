@@ -206,17 +206,26 @@ def study_dict(bridge: str, road_class: str, samples: int, speeds: list[float],
         "outputs": {"quantities": ["daf_deflection", "daf_moment", "max_contact_force", "dlc",
                                    "liftoff_count", "body_acc_rms", "body_acc_rms_wk"]},
         "summary": {"reference": REFERENCE, "confidence": 0.95},
+        # the metrics read the recorded points: no bridge DOF history (memory, copies)
+        "backend_options": {b: {"store_dofs": False} for b in BACKENDS},
         "task": {"function": "validation.paper_study:paper_task"},
     }
 
 
-def _toml(d: dict[str, Any]) -> str:
+def _toml(d: dict[str, Any], prefix: str = "") -> str:
+    """The study dict as TOML (nested dicts as sub-tables, e.g. ``[backend_options.modal]``;
+    JSON scalars and lists are TOML values; keys with a dash are quoted)."""
     lines = []
     for sec, tab in d.items():
-        lines.append(f"[{sec}]")
+        name = f"{prefix}{json.dumps(sec) if '-' in sec else sec}"
+        lines.append(f"[{name}]")
+        subs = {k: v for k, v in tab.items() if isinstance(v, dict)}
         for k, v in tab.items():
-            lines.append(f"{k} = {json.dumps(v)}")
+            if not isinstance(v, dict):
+                lines.append(f"{k} = {json.dumps(v)}")
         lines.append("")
+        if subs:
+            lines.append(_toml(subs, f"{name}."))
     return "\n".join(lines)
 
 

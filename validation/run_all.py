@@ -2,9 +2,12 @@
 
 Usage::
 
-    python validation/run_all.py [--quick] [--out validation] [--workers N]
+    python validation/run_all.py [--quick] [--out validation] [--workers N] [--jobs N]
                                  [--scheduler tcp://HOST:PORT] [--cases ID ...]
                                  [--no-study] [--no-performance]
+
+The cases run in ``--jobs`` processes (default: the cores available, at most 8), then the study
+(``--workers`` processes), then the performance table alone (its rows are timings).
 
 ``--quick`` uses few samples and coarse meshes (under 10 minutes on 2 cores); the
 full mode runs the study with 30 samples, 6 speeds and classes A-C (hours on 2
@@ -14,9 +17,12 @@ cores: run it on a cluster with ``--scheduler``). The report states the runtime.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import sys
 import time
 import traceback
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 if __package__ in (None, ""):
@@ -34,25 +40,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent),
                     help="output folder for REPORT.md and figures/ (default: validation/)")
     ap.add_argument("--workers", type=int, default=None, help="study worker processes")
+    ap.add_argument("--jobs", type=int, default=None,
+                    help="processes running the cases (default: the cores, at most 8)")
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address for the study")
     ap.add_argument("--cases", nargs="*", default=None, help="run only these case ids")
     ap.add_argument("--no-study", action="store_true", help="skip the seed paper's study")
     ap.add_argument("--no-performance", action="store_true", help="skip the performance table")
     args = ap.parse_args(argv)
-    if args.workers is not None and args.workers < 1:
-        ap.error(f"--workers must be >= 1; got {args.workers}")
+    for name in ("workers", "jobs"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            ap.error(f"--{name} must be >= 1; got {getattr(args, name)}")
     out = Path(args.out)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     ctx = H.Context(quick=args.quick, figures=figures)
     cases = [c for c in H.CASES if args.cases is None or c.id in args.cases]
-    results = []
-    for c in cases:
-        print(f"[validation] {c.id} ...", end="", flush=True)
-        r = H.run_case(c, ctx)
-        print(f" {r.status} ({r.seconds:.1f} s)", flush=True)
-        results.append(r)
+    results = _run_cases(cases, ctx, args.jobs or min(_cores(), MAX_DEFAULT_JOBS))
     parts_study = ["## The seed paper's study\n"]
     if args.no_study:
         parts_study.append("Not run (`--no-study`).\n")
@@ -84,6 +88,55 @@ def main(argv: list[str] | None = None) -> int:
                                 R.case_sections(results), *parts_study, *parts_perf])
     print(f"[validation] wrote {out / 'REPORT.md'} in {runtime:.0f} s")
     return 0
+
+
+#: Default cap of ``--jobs`` (each case process holds its own models: ~0.3-1.5 GB).
+MAX_DEFAULT_JOBS = 8
+
+
+def _cores() -> int:
+    """Cores available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _run_cases(cases: list[H.Case], ctx: H.Context, jobs: int) -> list[H.CaseResult]:
+    """Run the cases, in ``jobs`` processes when more than one (results in case order).
+
+    The cases are independent (each writes its own figure); a worker runs one case at a
+    time with one MKL thread (``MKL_NUM_THREADS``, unless set), so ``jobs`` processes
+    use ``jobs`` cores. A case's runtime is its own process's wall time.
+    """
+    if jobs <= 1 or len(cases) <= 1:
+        results = []
+        for c in cases:
+            print(f"[validation] {c.id} ...", end="", flush=True)
+            results.append(H.run_case(c, ctx))
+            print(f" {results[-1].status} ({results[-1].seconds:.1f} s)", flush=True)
+        return results
+    print(f"[validation] {len(cases)} cases in {jobs} processes ...", flush=True)
+    saved = os.environ.get("MKL_NUM_THREADS")
+    os.environ.setdefault("MKL_NUM_THREADS", "1")   # inherited by the spawned workers
+    try:
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as ex:
+            futures = [ex.submit(_case_by_id, c.id, ctx) for c in cases]
+            results = []
+            for c, f in zip(cases, futures):
+                results.append(f.result())
+                print(f"[validation] {c.id} {results[-1].status} "
+                      f"({results[-1].seconds:.1f} s)", flush=True)
+    finally:
+        if saved is None:
+            os.environ.pop("MKL_NUM_THREADS", None)
+    return results
+
+
+def _case_by_id(case_id: str, ctx: H.Context) -> H.CaseResult:
+    """:func:`validation._harness.run_case` of the registered case ``case_id`` (a worker
+    process: the case modules are imported with this module)."""
+    return H.run_case(next(c for c in H.CASES if c.id == case_id), ctx)
 
 
 def _study(args: argparse.Namespace, out: Path, figures: Path) -> list[str]:

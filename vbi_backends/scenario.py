@@ -755,13 +755,21 @@ def _road_kind(road: Any) -> str:
     raise ValueError(f"road.z must be 1D (profile) or 2D (tracks); got shape {z.shape}")
 
 
-def _antiderivative(rx: np.ndarray, rz: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Integral from ``rx[0]`` to ``x`` of the piecewise-linear interpolant of ``rz``, m^2."""
-    h = np.diff(rx)
-    c = np.concatenate([[0.0], np.cumsum(0.5 * (rz[1:] + rz[:-1]) * h)])
+def _antiderivative(rx: np.ndarray, rz: np.ndarray, x: np.ndarray,
+                    table: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Integral from ``rx[0]`` to ``x`` of the piecewise-linear interpolant of ``rz``, m^2
+    (``table``: ``(diff(rx), cumulative integral at rx)`` of :func:`_cumulative`, when
+    already computed for this line)."""
+    h, c = table if table is not None else _cumulative(rx, rz)
     i = np.clip(np.searchsorted(rx, x, side="right") - 1, 0, len(rx) - 2)
     s = x - rx[i]
     return c[i] + rz[i] * s + 0.5 * (rz[i + 1] - rz[i]) / h[i] * s**2
+
+
+def _cumulative(rx: np.ndarray, rz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(diff(rx), trapezoidal integral of rz from rx[0] to each rx)`` (m, m^2)."""
+    h = np.diff(rx)
+    return h, np.concatenate([[0.0], np.cumsum(0.5 * (rz[1:] + rz[:-1]) * h)])
 
 
 def _line_elevation(rx: np.ndarray, rz: np.ndarray, x: np.ndarray, length: float
@@ -775,7 +783,8 @@ def _line_elevation(rx: np.ndarray, rz: np.ndarray, x: np.ndarray, length: float
     if length == 0:
         return np.interp(x, rx, rz), np.interp(x, rx, np.gradient(rz, rx))
     a, b = x - 0.5 * length, x + 0.5 * length
-    z = (_antiderivative(rx, rz, b) - _antiderivative(rx, rz, a)) / length
+    table = _cumulative(rx, rz)
+    z = (_antiderivative(rx, rz, b, table) - _antiderivative(rx, rz, a, table)) / length
     return z, (np.interp(b, rx, rz) - np.interp(a, rx, rz)) / length
 
 
@@ -892,10 +901,13 @@ def road_elevation(road: Any, bumps: Sequence[RoadFeature], x: np.ndarray, y: np
         for yy in np.unique(y):
             sel = y == yy
             wts = lateral_weights(ry, float(yy), width)
-            for k in np.flatnonzero(wts):
-                a, b = _line_elevation(rx, rz[k], x[sel], length)
-                z[sel] += wts[k] * a
-                dz[sel] += wts[k] * b
+            k = np.flatnonzero(wts)
+            # one line: its weight is 1; several: the weighted line (both readings are
+            # linear in the line, so this equals the weighted readings to round-off)
+            line = rz[k[0]] if k.size == 1 and wts[k[0]] == 1.0 else wts[k] @ rz[k]
+            a, b = _line_elevation(rx, line, x[sel], length)
+            z[sel] += a
+            dz[sel] += b
     for b in bumps:
         b.check_contact(length)
         frac = _bump_fraction(b, y, width)

@@ -620,6 +620,9 @@ def _check_same_cell(sc0: Scenario, sc: Scenario, i: int, vehicles: Sequence[Veh
         diffs.append("bridge (must be the same object)")
     if len(sc.passes) != len(sc0.passes):
         diffs.append("number of passes")
+    elif not all(_same_vehicle(p.vehicle, p0.vehicle)
+                 for p, p0 in zip(sc.passes, sc0.passes)):
+        diffs.append("vehicles")
     if sc.time_step(vehicles)[0] != dt or math.ceil(sc.duration / dt - 1e-9) + 1 != nt:
         diffs.append("time step or duration")
     if list(sc.output_points) != list(sc0.output_points):
@@ -629,6 +632,24 @@ def _check_same_cell(sc0: Scenario, sc: Scenario, i: int, vehicles: Sequence[Veh
     if diffs:
         raise ValueError(f"scenarios[{i}] differs from scenarios[0] in its {diffs[0]}: a "
                          "batch shares everything but the road")
+
+
+_VEHICLE_ARRAYS = ("M", "C", "K", "W", "wheel_x", "wheel_y", "kt", "ct", "gravity_load",
+                   "patch_length", "patch_width")
+
+
+def _same_vehicle(a: Vehicle, b: Vehicle) -> bool:
+    """Whether two vehicles are the same model (the same object, or equal matrices,
+    wheels, tyres and road positions): a batch simulates ``scenarios[0]``'s."""
+    if a is b:
+        return True
+    if a.dof_names != b.dof_names or a.wheel_road_y != b.wheel_road_y:
+        return False
+    for name in _VEHICLE_ARRAYS:
+        x, y = getattr(a, name), getattr(b, name)
+        if (x is None) != (y is None) or (x is not None and not np.array_equal(x, y)):
+            return False
+    return True
 
 
 def _check_same_wheels(a: _Wheels, b: _Wheels, i: int) -> None:

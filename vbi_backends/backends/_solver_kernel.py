@@ -126,35 +126,73 @@ def row_add(ptr, idx, val, r, scale, out):
 
 
 @nb.njit(cache=True)
-def bridge_rhs(dk, rows, veh, st, prm, n, tm, tc, bu, rhs):
-    """The bridge right-hand side of step n -> n+1 without the unknown contact forces
-    (``rhs``), and the Newmark rate predictor ``bu`` (``u'[n+1] = c1 u[n+1] + bu``)."""
+def csr_mm2(ptr, idx, val, X, ptr2, idx2, val2, Y, scale2, acc, acc2, out):
+    """``out = A X + scale2 A2 Y`` for csr ``A``, ``A2`` (n, n) and blocks ``X``, ``Y``
+    (n, k), C order: each matrix is read once for the ``k`` columns. Per entry the sums
+    run in the order of :func:`csr_mv` (the same floating-point result as ``k`` calls)."""
+    n = ptr.shape[0] - 1
+    k = X.shape[1]
+    for i in range(n):
+        for j in range(k):
+            acc[j] = 0.0
+            acc2[j] = 0.0
+        for m in range(ptr[i], ptr[i + 1]):
+            c = idx[m]
+            a = val[m]
+            for j in range(k):
+                acc[j] += a * X[c, j]
+        for m in range(ptr2[i], ptr2[i + 1]):
+            c = idx2[m]
+            a = val2[m]
+            for j in range(k):
+                acc2[j] += a * Y[c, j]
+        for j in range(k):
+            out[i, j] = 1.0 * acc[j]
+            out[i, j] += scale2 * acc2[j]
+
+
+@nb.njit(cache=True)
+def col_add(ptr, idx, val, r, scale, out, j):
+    """``out[:, j] += scale * row r`` of a csr matrix (scattered into column ``j``)."""
+    for k in range(ptr[r], ptr[r + 1]):
+        out[idx[k], j] += scale * val[k]
+
+
+@nb.njit(cache=True)
+def bridge_rhs(dk, rows, veh, st, prm, n, TM, TC, bu, B):
+    """The bridge right-hand sides of step n -> n+1 of every sample without the unknown
+    contact forces (column ``s`` of ``B`` (n_dof, ns)), and the Newmark rate predictors
+    ``bu`` (ns, n_dof) (``u'[n+1] = c1 u[n+1] + bu``). ``M`` and ``C`` are read once for
+    the block (``TM``, ``TC`` (n_dof, ns) scratch)."""
     beta, gamma, alpha, dt = prm.beta, prm.gamma, prm.alpha, prm.dt
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
     ap = 1.0 + alpha
-    u, v, a = st.u, st.v, st.a
-    for i in range(u.shape[0]):
-        tm[i] = c0 * u[i] + v[i] / (beta * dt) + (0.5 / beta - 1.0) * a[i]
-        tc[i] = c1 * u[i] + (gamma / beta - 1.0) * v[i] \
-            + dt * (0.5 * gamma / beta - 1.0) * a[i]
-        bu[i] = -c1 * u[i] + (1.0 - gamma / beta) * v[i] \
-            + dt * (1.0 - 0.5 * gamma / beta) * a[i]
-    csr_mv(dk.Mp, dk.Mi, dk.Mv, tm, rhs, 1.0, False)
-    csr_mv(dk.Cp, dk.Ci, dk.Cv, tc, rhs, ap, True)
-    nw = st.P.shape[0]
+    ns, nb_ = st.u.shape[0], st.u.shape[1]
+    for s in range(ns):
+        u, v, a = st.u[s], st.v[s], st.a[s]
+        for i in range(nb_):
+            TM[i, s] = c0 * u[i] + v[i] / (beta * dt) + (0.5 / beta - 1.0) * a[i]
+            TC[i, s] = c1 * u[i] + (gamma / beta - 1.0) * v[i] \
+                + dt * (0.5 * gamma / beta - 1.0) * a[i]
+            bu[s, i] = -c1 * u[i] + (1.0 - gamma / beta) * v[i] \
+                + dt * (1.0 - 0.5 * gamma / beta) * a[i]
+    csr_mm2(dk.Mp, dk.Mi, dk.Mv, TM, dk.Cp, dk.Ci, dk.Cv, TC, ap, np.empty(ns),
+            np.empty(ns), B)
+    nw = st.P.shape[1]
     r0 = n * nw
     r1 = (n + 1) * nw
-    if alpha != 0.0:
-        csr_mv(dk.Cp, dk.Ci, dk.Cv, v, rhs, alpha, True)
-        csr_mv(dk.Kp, dk.Ki, dk.Kv, u, rhs, alpha, True)
-        for w in range(nw):
-            row_add(rows.Np, rows.Ni, rows.Nv, r0 + w, alpha * st.Pn[w], rhs)
-        row_add(rows.Dp, rows.Di, rows.Dv, n, -alpha, rhs)
-    row_add(rows.Dp, rows.Di, rows.Dv, n + 1, ap, rhs)   # known deck loads
-    for w in range(nw):   # moving forces: known wheel loads
-        if veh.is_force[w]:
-            row_add(rows.Np, rows.Ni, rows.Nv, r1 + w, -ap * veh.P0[w], rhs)
+    for s in range(ns):
+        if alpha != 0.0:
+            csr_mv(dk.Cp, dk.Ci, dk.Cv, st.v[s], B[:, s], alpha, True)
+            csr_mv(dk.Kp, dk.Ki, dk.Kv, st.u[s], B[:, s], alpha, True)
+            for w in range(nw):
+                col_add(rows.Np, rows.Ni, rows.Nv, r0 + w, alpha * st.Pn[s, w], B, s)
+            col_add(rows.Dp, rows.Di, rows.Dv, n, -alpha, B, s)
+        col_add(rows.Dp, rows.Di, rows.Dv, n + 1, ap, B, s)   # known deck loads
+        for w in range(nw):   # moving forces: known wheel loads
+            if veh.is_force[w]:
+                col_add(rows.Np, rows.Ni, rows.Nv, r1 + w, -ap * veh.P0[w], B, s)
 
 
 @nb.njit(cache=True)
@@ -379,13 +417,14 @@ def contact_step(rows, veh, prm, st, infl, out, n, quiet, uh, bu, work):
 
 @nb.njit(cache=True)
 def workspace(ns, nb_, nv, nw):
-    """The scratch arrays of :func:`predict` and :func:`correct`: ``(tm, tc, rhs, B, uh,
+    """The scratch arrays of :func:`predict` and :func:`correct`: ``(TM, TC, rhs, B, uh,
     bu, work)`` for ``ns`` samples, ``nb_`` bridge and ``nv`` vehicle DOFs, ``nw`` wheels
-    (``B`` (nb_, ns) holds the right-hand sides, then the solutions, one column per sample)."""
+    (``B`` (nb_, ns) holds the right-hand sides, then the solutions, one column per sample;
+    ``TM``, ``TC`` (nb_, ns) and ``rhs`` (nb_,) are scratch)."""
     work = (np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv),
             np.empty(nv), np.zeros(nw), np.zeros(nw), np.zeros(nw), np.zeros((nw, nw)),
             np.zeros(nw, dtype=np.bool_))
-    return (np.empty(nb_), np.empty(nb_), np.empty(nb_), np.empty((nb_, ns)),
+    return (np.empty((nb_, ns)), np.empty((nb_, ns)), np.empty(nb_), np.empty((nb_, ns)),
             np.zeros((ns, nb_)), np.zeros((ns, nb_)), work)
 
 
@@ -410,17 +449,14 @@ def predict(dk, rows, veh, prm, st, out, n, ws):
     and no wheel row nor deck load on the deck at n and n+1: its bridge work is skipped);
     otherwise the bridge right-hand side of sample ``s`` in column ``s`` of ``ws[3]``
     (``B``), to be overwritten by its solution ``Khat^-1 B`` before :func:`correct`."""
-    tm, tc, rhs, B, bu = ws[0], ws[1], ws[2], ws[3], ws[5]
+    B = ws[3]
     nw = st.P.shape[1]
     r0 = n * nw          # rows of N at step n
     r1 = (n + 1) * nw    # rows of N at step n+1
     quiet = st.at_rest[0] and rows.Np[r1 + nw] == rows.Np[r0] and rows.Dp[n + 2] == rows.Dp[n]
     if not quiet:
         st.at_rest[0] = False
-        for s in range(st.u.shape[0]):
-            v_s, st_s, _ = sample(veh, st, out, s)
-            bridge_rhs(dk, rows, v_s, st_s, prm, n, tm, tc, bu[s], rhs)
-            B[:, s] = rhs
+        bridge_rhs(dk, rows, veh, st, prm, n, ws[0], ws[1], ws[5], B)
     return quiet
 
 
@@ -463,9 +499,10 @@ def run(dk, rows, veh, prm, st, infl, out, n0, n1):
         quiet = predict(dk, rows, veh, prm, st, out, n, ws)
         if quiet:
             n_quiet += 1
-        elif ns == 1:   # the one-sample solve, rhs -> tm (free after predict) -> B
-            band_solve(dk.LT, ws[2], ws[0])
-            ws[3][:, 0] = ws[0]
+        elif ns == 1:   # the one-sample solve: B -> rhs -> uh[0] -> B
+            ws[2][:] = ws[3][:, 0]
+            band_solve(dk.LT, ws[2], ws[4][0])
+            ws[3][:, 0] = ws[4][0]
         else:
             band_solve_multi(dk.LT, ws[3], 0)
         correct(rows, veh, prm, st, infl, out, n, quiet, ws)

@@ -9,6 +9,7 @@ base class does the bookkeeping (validation, options, timing, the Result).
 from __future__ import annotations
 
 import abc
+import dataclasses
 import time
 import warnings
 from collections.abc import Sequence
@@ -84,6 +85,12 @@ class Backend(abc.ABC):
 
     def prepare(self, scenario: Scenario) -> Scenario:
         """Check the scenario fits this backend; may return a modified copy."""
+        return self._prepare(scenario, {})
+
+    def _prepare(self, scenario: Scenario, beams: dict[int, Any]) -> Scenario:
+        """:meth:`prepare`, with the equivalent beams already built in this call
+        (``beams``: deck ``id`` -> beam), so that the crossings of a batch on one deck
+        object share one beam object (a batch needs one bridge)."""
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario must be a vbi_backends.Scenario; got "
                              f"{type(scenario).__name__}")
@@ -91,10 +98,10 @@ class Backend(abc.ABC):
         if dim not in self.bridge_dimensions:
             eq = getattr(scenario.bridge, "equivalent_beam", None)
             if dim == 2 and 1 in self.bridge_dimensions and callable(eq):
-                import dataclasses
-
-                sc = dataclasses.replace(scenario, bridge=eq())
-                return sc
+                key = id(scenario.bridge)
+                if key not in beams:
+                    beams[key] = eq()
+                return dataclasses.replace(scenario, bridge=beams[key])
             raise ValueError(f"backend {self.name!r} accepts bridges of dimension "
                              f"{self.bridge_dimensions}; {scenario.bridge.name!r} has "
                              f"dimension {dim} and no equivalent_beam()")
@@ -112,13 +119,15 @@ class Backend(abc.ABC):
         different roads) and return their :class:`Result` s in order.
 
         The default runs them one at a time (:meth:`run`); backends on the shared
-        coupled solver (``coupled-fem``, ``modal``) advance them together with one
+        coupled solver (``coupled-fem``, ``modal``, ``planar``, ``vertical``; a deck on the
+        1D backends becomes one equivalent beam for the batch) advance them together with one
         factorisation and block right-hand sides (equal to one-at-a-time runs to
         round-off; scenarios that differ in more than their road raise ``ValueError``
         naming the difference). ``timings["total"]`` is the batch's share per crossing.
         """
         t0 = time.perf_counter()
-        scs = [self.prepare(sc) for sc in scenarios]
+        beams: dict[int, Any] = {}   # the scenarios keep their decks alive meanwhile
+        scs = [self._prepare(sc, beams) for sc in scenarios]
         outs = self._simulate_batch(scs)
         share = (time.perf_counter() - t0) / max(len(scs), 1)
         return [self._result(sc, out, share) for sc, out in zip(scs, outs)]

@@ -436,14 +436,55 @@ def _pardiso(khat: sp.csr_matrix, bw: int) -> Factor:
         ps.free_memory(everything=True)
         raise RuntimeError(str(exc)) from None
     nnz = int(ps.get_iparm(18))   # iparm(18): nonzeros in the factor (1-based numbering)
-
-    def solve(B: np.ndarray) -> np.ndarray:
-        return ps.solve(upper, B)
+    solve = _pardiso_solve_phase(ps, upper)
 
     fac = Factor("pardiso", np.arange(khat.shape[0]), bw, np.zeros((1, 1)), nnz, solve,
                  12 * nnz)
     weakref.finalize(fac, ps.free_memory, True)   # MKL's memory, when the factor is dropped
     return fac
+
+
+def _pardiso_solve_phase(ps: Any, upper: sp.csr_matrix) -> Callable[[np.ndarray], np.ndarray]:
+    """The back-substitution (PARDISO phase 33) of the factor held by ``ps``.
+
+    ``pypardiso``'s ``solve`` converts the indices to 1-based int32, compares the matrix
+    with its stored copy and copies the right-hand sides on every call: ~20 % of a
+    16-column solve of a 4k-DOF girder deck, per time step. Here the indices are converted
+    once and MKL's ``pardiso`` (``ps.libmkl``) is called with the solver's own handle and
+    parameters (``ps.pt``, ``ps.iparm``): the same computation, the same result. If those
+    attributes are missing (another pypardiso version), ``ps.solve``.
+    """
+    import ctypes
+
+    fn = getattr(getattr(ps, "libmkl", None), "pardiso", None)
+    if fn is None or not all(hasattr(ps, a) for a in ("pt", "iparm", "perm", "mtype")):
+        return lambda B: ps.solve(upper, B)
+    i32 = ctypes.c_int32
+    p32 = ctypes.POINTER(i32)
+    ia = (upper.indptr + 1).astype(np.int32)
+    ja = (upper.indices + 1).astype(np.int32)
+    data = np.ascontiguousarray(upper.data, dtype=np.float64)
+    ps.set_iparm(12, 0)   # solve with the matrix as stored (CSR), as ps.solve would
+    ptrs = (ps.pt.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)), data.ctypes.data_as(
+        ctypes.c_void_p), ia.ctypes.data_as(p32), ja.ctypes.data_as(p32),
+        ps.perm.ctypes.data_as(p32), ps.iparm.ctypes.data_as(p32))
+    one, mtype, phase, n, msg = i32(1), i32(ps.mtype), i32(33), i32(upper.shape[0]), i32(0)
+
+    def solve(B: np.ndarray) -> np.ndarray:
+        b = np.asfortranarray(B, dtype=np.float64)   # one right-hand side per column
+        x = np.empty_like(b, order="F")
+        err = i32(0)
+        pt, a, pia, pja, perm, iparm = ptrs
+        fn(pt, ctypes.byref(one), ctypes.byref(one), ctypes.byref(mtype), ctypes.byref(phase),
+           ctypes.byref(n), a, pia, pja, perm, ctypes.byref(i32(b.shape[1] if b.ndim > 1 else 1)),
+           iparm, ctypes.byref(msg), b.ctypes.data_as(ctypes.c_void_p),
+           x.ctypes.data_as(ctypes.c_void_p), ctypes.byref(err))
+        if err.value != 0:
+            raise RuntimeError(f"PARDISO back-substitution failed (error {err.value})")
+        _ = (ia, ja, data)   # the arrays behind the pointers live as long as this closure
+        return x
+
+    return solve
 
 
 def factorise(khat: sp.spmatrix, solver: str | Sequence[str] = "auto",

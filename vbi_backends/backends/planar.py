@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
-from ._solver import solve_coupled
+from ._solver import solve_coupled_batch
 from .base import Backend, SimulationOutput
 
 __all__ = ["PlanarBackend"]
@@ -60,11 +60,18 @@ class PlanarBackend(Backend):
             raise ValueError(f"option max_iter must be an integer >= 1; got {mi!r}")
 
     def _simulate(self, scenario: Scenario) -> SimulationOutput:
-        vehicles = [self.reduce(p.vehicle) for p in scenario.passes]
+        return self._simulate_batch([scenario])[0]
+
+    def _simulate_batch(self, scenarios: list[Scenario]) -> list[SimulationOutput]:
+        """Crossings of one cell advanced together (:func:`solve_coupled_batch`)."""
+        if not scenarios:
+            return []
+        vehicles = [self.reduce(p.vehicle) for p in scenarios[0].passes]
         o = self.options
-        out = solve_coupled(scenario, vehicles, alpha=float(o["alpha"]),
-                            contact_stiffness=o["contact_stiffness"],
-                            store_dofs=o["store_dofs"], max_iter=o["max_iter"],
-                            influence_cache=o["influence_cache"])
-        out["metadata"]["reduced_vehicles"] = [v.name for v in vehicles]
-        return out
+        outs = solve_coupled_batch(scenarios, vehicles, alpha=float(o["alpha"]),
+                                   contact_stiffness=o["contact_stiffness"],
+                                   store_dofs=o["store_dofs"], max_iter=o["max_iter"],
+                                   influence_cache=o["influence_cache"])
+        for out in outs:
+            out["metadata"]["reduced_vehicles"] = [v.name for v in vehicles]
+        return outs
