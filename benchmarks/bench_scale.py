@@ -37,6 +37,18 @@
     start-up excluded); ``import numba`` (done before, printed on its own) excluded. Then
     the first ``method="fft"`` surface of a process (no numba: the cell-variance plan).
 
+``python benchmarks/bench_scale.py cells [BACKEND ...]``
+    One seed-paper study cell per preset bridge and backend (default all four): 16 tasks of
+    :func:`validation.paper_study.paper_cell` (class B, the ``surface`` description, whose
+    tyre patches read the most road lines) at 10 and 35 m/s, wall time per crossing, best
+    of 2 after a warm-up (roads cached, as in a study worker; one MKL thread, as a study
+    worker).
+
+``python benchmarks/bench_scale.py pardiso``
+    One back-substitution of the ``girder_bridge`` effective matrix (4,168 DOF) with 16
+    right-hand sides: pypardiso's public ``solve`` against the direct phase-33 call of
+    :func:`vbi_backends.backends.factors.factorise` (best of 30, one MKL thread).
+
 The figures are written by hand into the ``bench_scale`` section of ``RESULTS.md``.
 """
 
@@ -222,6 +234,65 @@ def bench_batch(ks: list[int]) -> None:
                   f"{err:.1e} |")
 
 
+def bench_cells(backends: list[str]) -> None:
+    """Print the wall time per crossing of one paper-study cell per bridge and backend."""
+    os.environ.setdefault("MKL_NUM_THREADS", "1")
+    for bridge in ("girder_bridge", "continuous_slab"):
+        for backend in backends:
+            d = ps.study_dict(bridge, "B", 16, [10.0, 35.0])
+            d["grid"].update(backends=[backend], descriptions=["surface"])
+            opts = d.get("backend_options", {})
+            d["backend_options"] = {backend: opts[backend]} if backend in opts else {}
+            study = Study.from_dict(d)
+            row = []
+            for speed in (10.0, 35.0):
+                tasks = [t for t in study.tasks() if t.speed == speed]
+                ps.paper_cell(study, tasks)   # warm-up: roads, factor, modes, kernels
+                best = float("inf")
+                for _ in range(2):
+                    t0 = time.perf_counter()
+                    ps.paper_cell(study, tasks)
+                    best = min(best, (time.perf_counter() - t0) / len(tasks))
+                row.append(best)
+            print(f"| {bridge} | {backend} | {1e3 * row[0]:.1f} | {1e3 * row[1]:.1f} |",
+                  flush=True)
+
+
+def bench_pardiso(repeat: int = 30) -> None:
+    """Print a 16-column PARDISO back-substitution: pypardiso's solve vs the direct call."""
+    os.environ.setdefault("MKL_NUM_THREADS", "1")
+    import numpy as np
+    import pypardiso
+    import scipy.sparse as sp
+
+    from vbi_backends.backends import factors
+
+    khat = _solver._effective_matrix(ps._preset("girder_bridge"), 0.0025, 0.0)
+    fac = factors.factorise(khat, "pardiso")
+    upper = sp.triu(khat, format="csr")
+    upper.sort_indices()
+    ref = pypardiso.PyPardisoSolver(mtype=2)
+    for i, v in factors._PARDISO_IPARM.items():
+        ref.set_iparm(i, v)
+    ref.factorize(upper)
+    B = np.random.default_rng(0).standard_normal((fac.n, 16))
+
+    def best(fn) -> float:
+        t = float("inf")
+        for _ in range(repeat):
+            b = B.copy()
+            t0 = time.perf_counter()
+            fn(b)
+            t = min(t, time.perf_counter() - t0)
+        return t
+
+    t_pub = best(lambda b: ref.solve(upper, b))
+    t_direct = best(fac.solve)
+    print(f"{fac.n} DOF, factor {fac.nnz:,} entries, 16 right-hand sides: pypardiso solve "
+          f"{1e3 * t_pub:.2f} ms, direct phase 33 {1e3 * t_direct:.2f} ms "
+          f"({t_pub / t_direct:.2f}x)")
+
+
 #: (label, setup, call) of each kernel group: the call is timed twice in a fresh process
 NUMBA_CASES = (
     ("coupled solver (`_solver_kernel`: run, sample, contact_step, band_solve, "
@@ -342,6 +413,10 @@ if __name__ == "__main__":
     args = sys.argv[1:]
     if args and args[0] == "numba":
         bench_numba()
+    elif args and args[0] == "cells":
+        bench_cells(args[1:] or ["coupled-fem", "modal", "planar", "vertical"])
+    elif args and args[0] == "pardiso":
+        bench_pardiso()
     elif args and args[0] == "batch":
         bench_batch([int(k) for k in args[1:]] or [1, 2, 4, 8])
     elif args and args[0] == "steps":

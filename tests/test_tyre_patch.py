@@ -73,7 +73,8 @@ def test_patch_average_matches_dense_quadrature():
 def test_patch_over_many_lines_is_the_weighted_sum_of_single_line_readings():
     # road_elevation reads the lateral-weighted line once (linearity); the reference reads
     # every line as a one-line road and sums with the public lateral_weights: equal to
-    # round-off (1e-14 of the road's range: a few sums in another order)
+    # round-off. A patch mean is a difference of the line's antiderivative F (|F| <= x_max
+    # max|z|) over L, so its round-off is ~ eps |F| / L; the tolerance is 16x that
     road = surface(seed=11)
     x = np.linspace(3.0, 35.0, 801)
     for y, L, W in [(0.412, 0.254, 0.508), (-0.915, 0.3, 0.2), (1.0, 0.0, 0.35)]:
@@ -86,9 +87,13 @@ def test_patch_over_many_lines_is_the_weighted_sum_of_single_line_readings():
             a, b = road_elevation(one, (), x, np.zeros(x.size), L, 0.0)
             zr += wts[k] * a
             dzr += wts[k] * b
-        scale = np.ptp(road.z)
-        np.testing.assert_allclose(z, zr, rtol=0, atol=1e-14 * scale)
-        np.testing.assert_allclose(dz, dzr, rtol=0, atol=1e-12 * np.max(np.abs(dzr)))
+        zmax = np.max(np.abs(road.z))
+        eps = np.finfo(float).eps
+        tol = 16 * eps * (x.max() * zmax / L if L > 0 else zmax)
+        np.testing.assert_allclose(z, zr, rtol=0, atol=tol)
+        # slopes: differences of z over L, or np.gradient's over the road's dx (L = 0)
+        dtol = 16 * eps * 2 * zmax / (L if L > 0 else np.min(np.diff(road.x)))
+        np.testing.assert_allclose(dz, dzr, rtol=0, atol=dtol)
 
 
 def test_wide_patch_on_a_laterally_uniform_road_is_the_longitudinal_average():
