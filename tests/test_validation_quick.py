@@ -134,3 +134,23 @@ def test_paper_study_tables_do_not_depend_on_the_factorisation():
     for a, b in zip(got["auto"], got["band"]):
         for k in b:
             assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12, nan_ok=True), k
+
+
+def test_paper_study_toml_is_the_study_definition(tmp_path):
+    # the study.toml written next to the results (for `vbi study <file>`) is the same
+    # definition, backend sub-tables included (store_dofs = false: the metrics read the
+    # recorded points)
+    import tomllib
+
+    from validation.paper_study import study_dict, study_toml
+    from vbi_backends.study import Study, load_study
+
+    d = study_dict("girder_bridge", "A", 2, [10.0, 35.0])
+    text = study_toml(d)
+    assert '[backend_options."coupled-fem"]' in text
+    assert tomllib.loads(text) == d
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    st = load_study(path)
+    assert st.fingerprint == Study.from_dict(d).fingerprint
+    assert st.backend_options["planar"] == {"store_dofs": False}

@@ -212,7 +212,7 @@ def study_dict(bridge: str, road_class: str, samples: int, speeds: list[float],
     }
 
 
-def _toml(d: dict[str, Any], prefix: str = "") -> str:
+def study_toml(d: dict[str, Any], prefix: str = "") -> str:
     """The study dict as TOML (nested dicts as sub-tables, e.g. ``[backend_options.modal]``;
     JSON scalars and lists are TOML values; keys with a dash are quoted)."""
     lines = []
@@ -225,7 +225,7 @@ def _toml(d: dict[str, Any], prefix: str = "") -> str:
                 lines.append(f"{k} = {json.dumps(v)}")
         lines.append("")
         if subs:
-            lines.append(_toml(subs, f"{name}."))
+            lines.append(study_toml(subs, f"{name}."))
     return "\n".join(lines)
 
 
@@ -257,7 +257,7 @@ def run(out: Path, figures: Path, *, quick: bool, workers: int | None = None,
             # results of an older solver into a report that says "measured by this run"
             shutil.rmtree(folder, ignore_errors=True)
             folder.mkdir(parents=True, exist_ok=True)
-            (folder / "study.toml").write_text(_toml(d))
+            (folder / "study.toml").write_text(study_toml(d))
             t0 = time.perf_counter()
             # "spawn": a forked worker of a parent that already ran numba's parallel
             # threading layer (the surface cases) dies on the "surface" description
