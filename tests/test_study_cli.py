@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+import json
 import os
 import signal
 import socket
@@ -15,6 +17,8 @@ from pathlib import Path
 import pytest
 
 from vbi_backends.cli import main as MAIN
+from vbi_backends.study import StudyError, load_study, run_study, runner
+from vbi_backends.study.tasks import synthetic_task
 
 MAIN_CODE = "import sys; from vbi_backends.cli import main; sys.exit(main())"
 
@@ -491,3 +495,90 @@ def test_cli_batch_default_lets_the_runner_batch_cells(tmp_path, monkeypatch, ar
     toml = synthetic_toml(tmp_path / "s.toml")
     MAIN(["study", str(toml), "-o", str(tmp_path / "o"), *argv])   # interrupted: exit 130
     assert seen.get("batch", "missing") == expected
+
+
+# ---- the store records the code that computed it ---------------------------------------
+# Resuming results of other code (an upgrade, an edited task module) is refused unless asked
+# for: it would mix two codes.
+OTHER_CODE = "roadsurf-vbi 0.0.9, sources 0123456789abcdef"
+
+
+
+def _meta(out) -> dict[str, str]:
+    conn = sqlite3.connect(out / "study.sqlite")
+    try:
+        return dict(conn.execute("SELECT key, value FROM meta").fetchall())
+    finally:
+        conn.close()
+
+
+def _run(toml, out, **kw):
+    return run_study(load_study(toml), out, workers=1, progress=False, write_outputs=False,
+                     **kw)
+
+
+def test_resuming_results_of_other_code_is_refused(tmp_path, monkeypatch):
+    toml = synthetic_toml(tmp_path / "s.toml", samples=1)
+    out = tmp_path / "out"
+    first = _run(toml, out)
+    assert first.n_ran == first.n_tasks > 0
+    assert _meta(out)["code"] == runner.code_identity(synthetic_task)
+    assert _run(toml, out).n_skipped == first.n_tasks      # the same code resumes
+    monkeypatch.setattr(runner, "code_identity", lambda task_fn=None: OTHER_CODE)
+    with pytest.raises(StudyError, match=r"computed by other code \(roadsurf-vbi 0\.1"):
+        _run(toml, out)
+    with pytest.warns(UserWarning, match="resuming results computed by other code"):
+        kept = _run(toml, out, keep_other_code=True)
+    assert kept.n_skipped == first.n_tasks and kept.n_ran == 0
+    meta = _meta(out)
+    assert meta["code"] == OTHER_CODE
+    assert json.loads(meta["code_history"])[-1] == OTHER_CODE
+    assert len(json.loads(meta["code_history"])) == 2
+    assert _run(toml, out).n_skipped == first.n_tasks      # now recorded: resumes
+    monkeypatch.undo()
+    again = _run(toml, out, force=True)                     # recomputed afresh
+    assert again.n_ran == again.n_tasks and again.n_skipped == 0
+    assert "code_history" not in _meta(out)
+
+
+def test_store_that_did_not_record_its_code_is_refused(tmp_path):
+    toml = synthetic_toml(tmp_path / "s.toml", samples=1)
+    out = tmp_path / "out"
+    _run(toml, out)
+    conn = sqlite3.connect(out / "study.sqlite")
+    with conn:
+        conn.execute("DELETE FROM meta WHERE key = 'code'")   # a store of an earlier version
+    conn.close()
+    with pytest.raises(StudyError, match="did not record its code"):
+        _run(toml, out)
+
+
+def test_code_identity_covers_the_task_module(tmp_path, monkeypatch):
+    mod = tmp_path / "my_study_task.py"
+    mod.write_text("def task(study, task):\n    return {'x': 1.0}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    fn = importlib.import_module("my_study_task").task
+    a = runner.code_identity(fn)
+    assert a.startswith("roadsurf-vbi ") and a != runner.code_identity()
+    mod.write_text(mod.read_text() + "# edited\n")
+    assert runner.code_identity(fn) != a                   # an edited task module
+    # a task function inside the packages adds nothing: the packages' digest covers it
+    assert runner.code_identity(synthetic_task) == runner.code_identity()
+    sys.modules.pop("my_study_task", None)
+
+
+def test_cli_refuses_other_code_in_one_line_and_resumes_when_asked(tmp_path, capsys,
+                                                                     monkeypatch):
+    toml = synthetic_toml(tmp_path / "s.toml", samples=1)
+    out = tmp_path / "out"
+    assert MAIN(["study", str(toml), "-o", str(out), "--workers", "1", "--no-figures"]) == 0
+    capsys.readouterr()
+    monkeypatch.setattr(runner, "code_identity", lambda task_fn=None: OTHER_CODE)
+    assert MAIN(["study", str(toml), "-o", str(out), "--workers", "1", "--no-figures"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "other code" in err[0] and "--keep-other-code" in err[0]
+    assert MAIN(["study", str(toml), "-o", str(out), "--workers", "1", "--no-figures",
+                 "--keep-other-code"]) == 0
+    cap = capsys.readouterr()
+    assert "0 run now" in cap.out
+    assert "warning: resuming results computed by other code" in cap.err

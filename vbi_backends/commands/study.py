@@ -53,7 +53,11 @@ def register(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--samples", type=int, default=None,
                         help="override the number of samples (a grown study resumes)")
     parser.add_argument("--force", action="store_true",
-                        help="discard an output folder that holds a different study")
+                        help="discard an output folder that holds a different study or "
+                             "results of other code")
+    parser.add_argument("--keep-other-code", action="store_true",
+                        help="resume results that another version of the code (or of the "
+                             "task function's module) computed (default: refused)")
     parser.add_argument("--progress", dest="progress", action="store_true", default=None,
                         help="always show the progress bar (default: only on a terminal)")
     parser.add_argument("--no-progress", dest="progress", action="store_false",
@@ -184,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
                             force=args.force, progress=args.progress,
                             max_in_flight=max_in_flight, figures=args.figures,
                             overwrite=args.overwrite, failure_stream=sys.stderr,
-                            batch=args.batch or (4 if args.scheduler else None))
+                            batch=args.batch or (4 if args.scheduler else None),
+                            keep_other_code=args.keep_other_code)
     except KeyboardInterrupt:
         print(f"vbi study: interrupted; finished tasks are saved in {out / 'study.sqlite'}; "
               "rerun the same command to resume", file=sys.stderr)

@@ -21,6 +21,7 @@ import ast
 import contextlib
 import dataclasses
 import functools
+import hashlib
 import itertools
 import multiprocessing
 import os
@@ -43,9 +44,8 @@ from typing import IO, Any
 from .definition import Study, StudyError, Task, load_study
 from .store import StudyStore, TaskOutcome
 
-__all__ = ["CELL_BATCH", "Progress", "StudyRun", "cell_function", "cell_key", "execute_batch",
-           "execute_task", "prepare_task",
-           "run_study", "task_identity"]
+__all__ = ["CELL_BATCH", "Progress", "StudyRun", "cell_function", "cell_key", "code_identity",
+           "execute_batch", "execute_task", "prepare_task", "run_study", "task_identity"]
 
 TaskFn = Callable[[Study, Task], Any]
 
@@ -204,6 +204,50 @@ def _worker_init() -> None:  # pragma: no cover - runs in worker processes
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
+
+
+def code_identity(task_fn: TaskFn | None = None) -> str:
+    """The identity of the code that computes a study's results.
+
+    ``"roadsurf-vbi <version>, sources <digest>"``: the digest (BLAKE2b, 64 bits) covers
+    every file of the installed ``roadsurf`` and ``vbi_backends`` packages (sources and
+    data such as the vehicle library; not ``__pycache__``) and the source file of
+    ``task_fn``'s module when it lies outside them (a user's task function). A store
+    records it (:class:`~vbi_backends.study.store.StudyStore`), so that a study resumed
+    after any change of that code (an upgrade, an edited task) is refused instead of
+    mixing results of two codes. Files that a study reads (a vehicle TOML, a measured
+    road) are covered by the study's fingerprint instead.
+    """
+    import vbi_backends
+
+    h = hashlib.blake2b(_packages_digest().encode(), digest_size=8)
+    fn: Any = task_fn
+    while isinstance(fn, functools.partial):
+        fn = fn.func
+    path = getattr(sys.modules.get(getattr(fn, "__module__", "") or ""), "__file__", None)
+    if path and not any(Path(path).resolve().is_relative_to(root) for root in _package_roots()):
+        h.update(fn.__module__.encode())
+        h.update(Path(path).read_bytes())
+    return f"roadsurf-vbi {vbi_backends.__version__}, sources {h.hexdigest()}"
+
+
+def _package_roots() -> tuple[Path, ...]:
+    import roadsurf
+    import vbi_backends
+
+    return tuple(Path(m.__file__).resolve().parent for m in (roadsurf, vbi_backends))
+
+
+@functools.lru_cache(maxsize=1)
+def _packages_digest() -> str:
+    """Digest of the files of the two packages (read once per process)."""
+    h = hashlib.blake2b(digest_size=16)
+    for root in _package_roots():
+        for f in sorted(root.rglob("*")):
+            if f.is_file() and "__pycache__" not in f.parts and f.suffix != ".pyc":
+                h.update(f.relative_to(root.parent).as_posix().encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()
 
 
 def task_identity(task_fn: TaskFn) -> str:
@@ -526,7 +570,8 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
               progress: bool | None = None, max_in_flight: int | None = None,
               mp_context: str | None = None, write_outputs: bool = True,
               figures: bool = True, overwrite: bool = False,
-              failure_stream: IO[str] | None = None, batch: int | None = None) -> StudyRun:
+              failure_stream: IO[str] | None = None, batch: int | None = None,
+              keep_other_code: bool = False) -> StudyRun:
     """Run (or resume) a study and write its tables and report.
 
     Parameters
@@ -548,7 +593,7 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         simulation, :func:`vbi_backends.study.tasks.simulate_task`), with the
         ``[task]`` options bound as keywords.
     force : bool
-        Discard a store that holds a different study.
+        Discard a store that holds a different study, or results of other code.
     progress : bool, optional
         Show the progress bar on stderr (default: only when stderr is a terminal).
     max_in_flight : int, optional
@@ -585,6 +630,10 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         submitted cell by cell (:func:`cell_key`) and the crossings of a cell in one
         batch advance together; results equal one-at-a-time runs to round-off (~1e-12
         relative), so they depend on ``batch`` only at that level.
+    keep_other_code : bool
+        Resume a store whose results other code computed (:func:`code_identity`: another
+        version of the packages, or another task module); by default that is refused,
+        since the results would mix two codes.
 
     Returns
     -------
@@ -593,7 +642,8 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
     Raises
     ------
     StudyError
-        Bad study, output folder holding a different study, bad ``workers``, a
+        Bad study, output folder holding a different study or results of other code
+        (``keep_other_code``), bad ``workers``, a
         task function in an unguarded main script that the workers would need.
     KeyboardInterrupt
         Propagated after the pool is stopped; every finished task is committed.
@@ -615,7 +665,8 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
     t_start = time.perf_counter()
     folder = Path(out)
     tasks = study.tasks()
-    store = StudyStore(folder, study, task_identity(task_fn), force=force)
+    store = StudyStore(folder, study, task_identity(task_fn), force=force,
+                       code=code_identity(task_fn), keep_other_code=keep_other_code)
     run = StudyRun(folder=folder, n_tasks=len(tasks))
     try:
         done = store.done_keys()

@@ -9,7 +9,9 @@ Tables
 ------
 ``meta(key, value)``
     ``fingerprint`` (see :attr:`Study.fingerprint`), ``task`` (task function
-    identity), ``definition`` (the study as JSON), ``schema``.
+    identity), ``definition`` (the study as JSON), ``schema``, ``code`` (the identity
+    of the code that computed the results, :func:`vbi_backends.study.runner.code_identity`)
+    and, once a run resumed results of other code, ``code_history`` (every identity).
 ``tasks(key, i_sample, i_speed, i_description, i_backend, sample, speed,
 description, backend, status, error, elapsed, worker, attempts, history)``
     One row per task; ``status`` is ``"ok"`` or ``"failed"``; ``history`` is
@@ -37,6 +39,7 @@ import math
 import os
 import sqlite3
 import time
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,23 +118,37 @@ class StudyStore:
     task_id : str
         Identity of the task function (stored and compared like the fingerprint).
     force : bool
-        Discard the stored results of a different study and start afresh.
+        Discard the stored results of a different study (or of other code) and start
+        afresh.
+    code : str, optional
+        Identity of the code that will compute the results
+        (:func:`~vbi_backends.study.runner.code_identity`; the runner passes it). A store
+        whose results other code computed (or whose code was not recorded: a store of an
+        earlier version) is refused unless ``force`` or ``keep_other_code``: resuming
+        would mix results of two codes. ``None`` (reading a store): not checked, not
+        recorded.
+    keep_other_code : bool
+        Resume results of other code anyway (a warning; ``meta.code_history`` keeps
+        every identity).
 
     Raises
     ------
     StudyError
-        If the folder holds a different study and ``force`` is false.
+        If the folder holds a different study, or results of other code, and ``force``
+        (or ``keep_other_code``) is false.
     """
 
     def __init__(self, folder: str | os.PathLike[str], study: Study, task_id: str, *,
-                 force: bool = False) -> None:
+                 force: bool = False, code: str | None = None,
+                 keep_other_code: bool = False) -> None:
         self.folder = Path(folder)
         if self.folder.exists() and not self.folder.is_dir():
             raise StudyError(f"output {str(self.folder)!r} exists and is not a folder")
         self.path = self.folder / STORE_NAME
         self.study = study
+        history: list[str] = []
         if self.path.exists():
-            self._check_compatible(task_id, force)
+            history = self._check_compatible(task_id, force, code, keep_other_code)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
         self.conn.execute("PRAGMA journal_mode=WAL")
@@ -142,12 +159,19 @@ class StudyStore:
                     self.conn.execute(stmt)
         meta = {"schema": _SCHEMA, "fingerprint": study.fingerprint, "task": task_id,
                 "definition": json.dumps(study.to_dict(), sort_keys=True)}
+        if code is not None:
+            meta["code"] = code
+            if history:
+                meta["code_history"] = json.dumps(history)
         with self._tx():
             for k, v in meta.items():
                 self.conn.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (k, v))
 
     # -- compatibility -------------------------------------------------------
-    def _check_compatible(self, task_id: str, force: bool) -> None:
+    def _check_compatible(self, task_id: str, force: bool, code: str | None,
+                          keep_other_code: bool) -> list[str]:
+        """Refuse (or discard, with ``force``) a store of another study or other code;
+        returns the code history to record when resuming results of other code."""
         try:
             conn = sqlite3.connect(self.path, timeout=30.0)
             try:
@@ -161,8 +185,20 @@ class StudyStore:
             rows = {}
         same = (rows.get("fingerprint") == self.study.fingerprint
                 and rows.get("task") == task_id)
-        if same:
-            return
+        stored = rows.get("code")
+        if same and (code is None or stored == code):
+            return []
+        if same and not force:
+            was = stored or "an earlier version that did not record its code"
+            if not keep_other_code:
+                raise StudyError(
+                    f"output folder {str(self.folder)!r} holds results computed by other "
+                    f"code ({was}; now {code}): resuming would mix the two; use --force to "
+                    "recompute them, or --keep-other-code to resume with them")
+            warnings.warn(f"resuming results computed by other code ({was}; now {code})",
+                          stacklevel=3)
+            history = json.loads(rows.get("code_history") or "[]") or [was]
+            return [*history, code]
         if not force:
             what = ("a different task function" if rows.get("fingerprint")
                     == self.study.fingerprint else "a different study")
