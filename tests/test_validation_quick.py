@@ -92,14 +92,16 @@ def test_paper_study_slow_trucks_run_in_for_their_own_settling_time():
     assert run_in_start(veh, 50.0, 0.0, approach) == 0.0   # never before the road
 
 
-def test_paper_cell_equals_paper_task_one_at_a_time():
-    # the paper study's batch path (one cell, crossings advanced together) against single
-    # crossings: equal to round-off (1e-10 relative: the same sums in another order)
+@pytest.mark.parametrize("backend", ["coupled-fem", "planar", "vertical"])
+def test_paper_cell_equals_paper_task_one_at_a_time(backend):
+    # the paper study's batch path (one cell, crossings advanced together; on the 1D
+    # backends one equivalent beam for the cell) against single crossings: equal to
+    # round-off (1e-10 relative: the same sums in another order)
     from validation.paper_study import paper_cell, paper_task, study_dict
     from vbi_backends.study import Study
 
     st = Study.from_dict(study_dict("continuous_slab", "C", 2, [25.0]))
-    tasks = [t for t in st.tasks() if t.backend == "coupled-fem"
+    tasks = [t for t in st.tasks() if t.backend == backend
              and t.description in ("identical", "surface")]
     assert len(tasks) == 4
     batch = paper_cell(st, tasks)
