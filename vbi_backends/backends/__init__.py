@@ -206,7 +206,9 @@ def simulate_batch(scenarios: Sequence[Scenario], backend: str | type[Backend] =
     list of Result
         One per scenario, in order, equal to :func:`simulate` of each to round-off
         (:meth:`Backend.simulate_batch`: one factorisation and a block back-substitution
-        per step on ``coupled-fem`` / ``modal``; the other backends loop).
+        per step on ``coupled-fem``, ``modal``, ``planar`` and ``vertical``, whose deck
+        becomes one equivalent beam for the batch; a backend without a batched path
+        loops).
 
     Raises
     ------
