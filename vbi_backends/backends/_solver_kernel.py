@@ -119,13 +119,6 @@ def row_dot(ptr, idx, val, r, x):
 
 
 @nb.njit(cache=True)
-def row_add(ptr, idx, val, r, scale, out):
-    """``out += scale * row r`` of a csr matrix (scattered)."""
-    for k in range(ptr[r], ptr[r + 1]):
-        out[idx[k]] += scale * val[k]
-
-
-@nb.njit(cache=True)
 def csr_mm2(ptr, idx, val, X, ptr2, idx2, val2, Y, scale2, acc, acc2, out):
     """``out = A X + scale2 A2 Y`` for csr ``A``, ``A2`` (n, n) and blocks ``X``, ``Y``
     (n, k), C order: each matrix is read once for the ``k`` columns. Per entry the sums
