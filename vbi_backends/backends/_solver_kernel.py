@@ -125,6 +125,11 @@ def csr_mm2(ptr, idx, val, X, ptr2, idx2, val2, Y, scale2, acc, acc2, out):
     run in the order of :func:`csr_mv` (the same floating-point result as ``k`` calls)."""
     n = ptr.shape[0] - 1
     k = X.shape[1]
+    if k == 1:   # one sample (a single crossing): the two products as csr_mv does them
+        o = out.reshape(n)
+        csr_mv(ptr, idx, val, X.reshape(n), o, 1.0, False)
+        csr_mv(ptr2, idx2, val2, Y.reshape(n), o, scale2, True)
+        return
     for i in range(n):
         for j in range(k):
             acc[j] = 0.0
