@@ -65,3 +65,31 @@ def test_band_factor_is_cached_by_content_read_only_and_solves():
     np.testing.assert_allclose(x, spla.spsolve(a.tocsc(), b), rtol=1e-9)
     _, L3 = band_cholesky((2.0 * a).tocsr())     # other content: another factor
     np.testing.assert_allclose(L3, np.sqrt(2.0) * L, rtol=1e-12)
+
+
+def test_lru_lookup_keeps_the_recent_within_its_budget():
+    # the one cache policy of factors and roads: least recently used out, bytes and count
+    import numpy as np
+
+    from vbi_backends.resources import lru_lookup
+
+    cache: dict = {}
+    built = []
+
+    def get(key, size, **kw):
+        def build():
+            built.append(key)
+            return np.zeros(size // 8)
+        return lru_lookup(cache, key, build, nbytes=lambda a: a.nbytes,
+                          max_bytes=kw.get("max_bytes", 100), max_items=kw.get("max_items"))
+
+    a = get("a", 40)
+    assert get("a", 40) is a and built == ["a"]          # a hit builds nothing
+    get("b", 40)
+    get("a", 40)                                         # "a" is now the most recent
+    get("c", 40)                                         # 120 > 100 bytes: "b" goes
+    assert list(cache) == ["a", "c"] and built == ["a", "b", "c"]
+    big = get("big", 800)                 # larger than the budget: not kept, evicts nothing
+    assert big.nbytes == 800 and list(cache) == ["a", "c"]
+    get("d", 8, max_items=2)
+    assert list(cache) == ["c", "d"]

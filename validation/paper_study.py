@@ -213,8 +213,22 @@ def study_dict(bridge: str, road_class: str, samples: int, speeds: list[float],
 
 
 def study_toml(d: dict[str, Any], prefix: str = "") -> str:
-    """The study dict as TOML (nested dicts as sub-tables, e.g. ``[backend_options.modal]``;
-    JSON scalars and lists are TOML values; keys with a dash are quoted)."""
+    """The study dict as TOML text (what ``vbi study <file>`` reads).
+
+    Parameters
+    ----------
+    d : dict
+        Tables of :func:`study_dict`: ``{table: {key: value}}``, values JSON scalars or
+        lists (written as TOML values), nested dicts written as sub-tables (e.g.
+        ``[backend_options.modal]``; names with a dash are quoted).
+    prefix : str
+        Dotted name of the enclosing table (the recursion; ``""`` at the top).
+
+    Returns
+    -------
+    str
+        TOML that :func:`tomllib.loads` reads back as ``d``.
+    """
     lines = []
     for sec, tab in d.items():
         name = f"{prefix}{json.dumps(sec) if '-' in sec else sec}"

@@ -31,6 +31,7 @@ if __package__ in (None, ""):
 from validation import _harness as H
 from validation import cases_coherence, cases_fem, cases_refs, cases_roads, cases_vbi  # noqa: F401
 from validation import report as R
+from vbi_backends.study.runner import default_workers
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     ctx = H.Context(quick=args.quick, figures=figures)
     cases = [c for c in H.CASES if args.cases is None or c.id in args.cases]
-    results = _run_cases(cases, ctx, args.jobs or min(_cores(), MAX_DEFAULT_JOBS))
+    results = _run_cases(cases, ctx, args.jobs or min(default_workers(), MAX_DEFAULT_JOBS))
     parts_study = ["## The seed paper's study\n"]
     if args.no_study:
         parts_study.append("Not run (`--no-study`).\n")
@@ -92,14 +93,6 @@ def main(argv: list[str] | None = None) -> int:
 
 #: Default cap of ``--jobs`` (each case process holds its own models: ~0.3-1.5 GB).
 MAX_DEFAULT_JOBS = 8
-
-
-def _cores() -> int:
-    """Cores available to this process."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def _run_cases(cases: list[H.Case], ctx: H.Context, jobs: int) -> list[H.CaseResult]:

@@ -20,19 +20,24 @@ guards it the same way (roadsurf's FFT needs a few copies of it).
 The limits are separate (a crossing and a road are guarded against their own
 variable); the parsing, the available-memory reader and the byte formatting
 are roadsurf's.
+
+:func:`lru_lookup` is the one per-process cache policy of results that are expensive
+to rebuild and large (deck factors, generated roads): least recently used first out,
+bounded in bytes (and optionally in entries).
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
 from roadsurf.checks import available_memory, format_bytes, parse_memory_limit
 
 __all__ = ["ENV_VAR", "CrossingEstimate", "check_crossing", "check_road", "estimate_crossing",
-           "memory_limit", "parse_bytes"]
+           "lru_lookup", "memory_limit", "parse_bytes"]
 
 #: Environment variable that sets the memory limit of one crossing (module docstring).
 ENV_VAR = "VBI_MEMORY_LIMIT"
@@ -149,3 +154,39 @@ def check_road(length: float, dx: float, n_tracks: int, limit: int | None = None
                          f"limit is {format_bytes(lim)} (set {ENV_VAR}, default half the "
                          "available memory)")
     return points
+
+
+def lru_lookup(cache: dict[Any, Any], key: Hashable, build: Callable[[], Any], *,
+               nbytes: Callable[[Any], int], max_bytes: int,
+               max_items: int | None = None) -> Any:
+    """The value of ``key`` in the LRU ``cache``, built on a miss.
+
+    Parameters
+    ----------
+    cache : dict
+        The cache, least recently used first (updated in place).
+    key : hashable
+    build : callable
+        ``build() -> value`` on a miss (never ``None``).
+    nbytes : callable
+        ``nbytes(value) -> int``, the memory a value holds, bytes.
+    max_bytes : int
+        Budget of the whole cache, bytes: the least recently used values are dropped
+        beyond it; a value larger than it is returned but not kept (and evicts nothing).
+    max_items : int, optional
+        At most this many values.
+
+    Returns
+    -------
+    The cached or newly built value.
+    """
+    hit = cache.pop(key, None)
+    if hit is None:
+        hit = build()
+    if nbytes(hit) > max_bytes:   # never kept, and it does not flush the others
+        return hit
+    cache[key] = hit   # most recently used last
+    while len(cache) > 1 and ((max_items is not None and len(cache) > max_items)
+                              or sum(nbytes(v) for v in cache.values()) > max_bytes):
+        cache.pop(next(iter(cache)))
+    return hit

@@ -157,11 +157,11 @@ def col_add(ptr, idx, val, r, scale, out, j):
 
 
 @nb.njit(cache=True)
-def bridge_rhs(dk, rows, veh, st, prm, n, TM, TC, bu, B):
+def bridge_rhs(dk, rows, veh, st, prm, n, TM, TC, acc, bu, B):
     """The bridge right-hand sides of step n -> n+1 of every sample without the unknown
     contact forces (column ``s`` of ``B`` (n_dof, ns)), and the Newmark rate predictors
     ``bu`` (ns, n_dof) (``u'[n+1] = c1 u[n+1] + bu``). ``M`` and ``C`` are read once for
-    the block (``TM``, ``TC`` (n_dof, ns) scratch)."""
+    the block (``TM``, ``TC`` (n_dof, ns) and ``acc`` (2, ns) scratch)."""
     beta, gamma, alpha, dt = prm.beta, prm.gamma, prm.alpha, prm.dt
     c0 = 1.0 / (beta * dt * dt)
     c1 = gamma / (beta * dt)
@@ -175,8 +175,7 @@ def bridge_rhs(dk, rows, veh, st, prm, n, TM, TC, bu, B):
                 + dt * (0.5 * gamma / beta - 1.0) * a[i]
             bu[s, i] = -c1 * u[i] + (1.0 - gamma / beta) * v[i] \
                 + dt * (1.0 - 0.5 * gamma / beta) * a[i]
-    csr_mm2(dk.Mp, dk.Mi, dk.Mv, TM, dk.Cp, dk.Ci, dk.Cv, TC, ap, np.empty(ns),
-            np.empty(ns), B)
+    csr_mm2(dk.Mp, dk.Mi, dk.Mv, TM, dk.Cp, dk.Ci, dk.Cv, TC, ap, acc[0], acc[1], B)
     nw = st.P.shape[1]
     r0 = n * nw
     r1 = (n + 1) * nw
@@ -416,14 +415,14 @@ def contact_step(rows, veh, prm, st, infl, out, n, quiet, uh, bu, work):
 @nb.njit(cache=True)
 def workspace(ns, nb_, nv, nw):
     """The scratch arrays of :func:`predict` and :func:`correct`: ``(TM, TC, rhs, B, uh,
-    bu, work)`` for ``ns`` samples, ``nb_`` bridge and ``nv`` vehicle DOFs, ``nw`` wheels
-    (``B`` (nb_, ns) holds the right-hand sides, then the solutions, one column per sample;
-    ``TM``, ``TC`` (nb_, ns) and ``rhs`` (nb_,) are scratch)."""
+    bu, work, acc)`` for ``ns`` samples, ``nb_`` bridge and ``nv`` vehicle DOFs, ``nw``
+    wheels (``B`` (nb_, ns) holds the right-hand sides, then the solutions, one column per
+    sample; ``TM``, ``TC`` (nb_, ns), ``rhs`` (nb_,) and ``acc`` (2, ns) are scratch)."""
     work = (np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv), np.empty(nv),
             np.empty(nv), np.zeros(nw), np.zeros(nw), np.zeros(nw), np.zeros((nw, nw)),
             np.zeros(nw, dtype=np.bool_))
     return (np.empty((nb_, ns)), np.empty((nb_, ns)), np.empty(nb_), np.empty((nb_, ns)),
-            np.zeros((ns, nb_)), np.zeros((ns, nb_)), work)
+            np.zeros((ns, nb_)), np.zeros((ns, nb_)), work, np.empty((2, ns)))
 
 
 @nb.njit(cache=True)
@@ -454,7 +453,7 @@ def predict(dk, rows, veh, prm, st, out, n, ws):
     quiet = st.at_rest[0] and rows.Np[r1 + nw] == rows.Np[r0] and rows.Dp[n + 2] == rows.Dp[n]
     if not quiet:
         st.at_rest[0] = False
-        bridge_rhs(dk, rows, veh, st, prm, n, ws[0], ws[1], ws[5], B)
+        bridge_rhs(dk, rows, veh, st, prm, n, ws[0], ws[1], ws[7], ws[5], B)
     return quiet
 
 

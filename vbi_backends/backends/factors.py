@@ -58,7 +58,7 @@ import scipy.sparse.linalg as spla
 
 from ..bridges.base import matrix_digest
 from ..resources import ENV_VAR as MEMORY_ENV_VAR
-from ..resources import memory_limit
+from ..resources import lru_lookup, memory_limit
 
 __all__ = ["AUTO_BAND_NNZ", "COLUMN_BLOCK", "FACTOR_CACHE_BYTES", "SOLVERS", "Factor",
            "available_solvers", "band_cholesky", "band_order", "cached", "check_solver",
@@ -111,18 +111,14 @@ def cached(key: tuple[str, str], build: Callable[[], Any]) -> Any:
     -------
     The cached or newly built factor.
     """
-    hit = _CACHE.pop(key, None)
-    if hit is None:
-        hit = build()
-        if isinstance(hit, tuple):
-            for arr in hit:
+    def read_only() -> Any:
+        value = build()
+        if isinstance(value, tuple):
+            for arr in value:
                 arr.setflags(write=False)
-    _CACHE[key] = hit   # most recently used last
-    while sum(_nbytes(v) for v in _CACHE.values()) > FACTOR_CACHE_BYTES and len(_CACHE) > 1:
-        _CACHE.pop(next(iter(_CACHE)))
-    if _nbytes(hit) > FACTOR_CACHE_BYTES:
-        _CACHE.pop(key)
-    return hit
+        return value
+
+    return lru_lookup(_CACHE, key, read_only, nbytes=_nbytes, max_bytes=FACTOR_CACHE_BYTES)
 
 
 def _bandwidth(a: sp.spmatrix) -> int:

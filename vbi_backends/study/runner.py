@@ -217,6 +217,17 @@ def code_identity(task_fn: TaskFn | None = None) -> str:
     after any change of that code (an upgrade, an edited task) is refused instead of
     mixing results of two codes. Files that a study reads (a vehicle TOML, a measured
     road) are covered by the study's fingerprint instead.
+
+    Parameters
+    ----------
+    task_fn : callable, optional
+        The study's task function (a :func:`functools.partial` is unwrapped); ``None``:
+        the packages only.
+
+    Returns
+    -------
+    str
+        E.g. ``"roadsurf-vbi 0.1.0, sources f147394313f8883a"`` (16 hexadecimal digits).
     """
     import vbi_backends
 

@@ -59,6 +59,7 @@ import numpy as np
 
 from .. import registry
 from ..registry import wheel_paths
+from ..resources import lru_lookup
 from ..scenario import run_in_approach
 from .definition import PLACEMENT_KEYS, Study, StudyError, Task, road_psd
 
@@ -350,10 +351,10 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
     of one study are paired across speeds and backends, as every description.
 
     The generated roads are cached per process (the last :data:`ROAD_CACHE_SIZE`, up to
-    :data:`ROAD_CACHE_BYTES`, by
-    every input of the generation: the ``[road]`` table, description, paths, length,
-    dx, patch, seed), since every speed and backend of a sample needs the same road
-    (a 2D ``"surface"`` strip takes ~0.15 s); their arrays are read-only."""
+    :data:`ROAD_CACHE_BYTES`; :func:`~vbi_backends.resources.lru_lookup`), by every input
+    of the generation (the ``[road]`` table, description, paths, length, dx, patch,
+    seed), since every speed and backend of a sample needs the same road (a 2D
+    ``"surface"`` strip takes ~0.15 s); their arrays are read-only."""
     import roadsurf as rs
 
     paths = road_paths(study, task.sample)
@@ -367,8 +368,8 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
     key = (json.dumps(study.road, sort_keys=True, default=str), study.base_dir,
            task.description, tuple(np.round(paths, 12)), length, dx, half_width, half,
            seed.entropy, seed.spawn_key)
-    hit = _ROADS.pop(key, None)
-    if hit is None:
+
+    def build() -> Any:
         coherence = registry.road_coherence(task.description, study.base_dir or None,
                                             "[grid] descriptions")
         psd = road_psd(study.road)
@@ -379,14 +380,13 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
                                  dy=min(SURFACE_DY, half_width), seed=seed)
         else:
             t = rs.tracks(psd, paths, length, dx, coherence=coherence, seed=seed)
-        hit = _shift(t, half)
-        for arr in (hit.x, hit.y, hit.z):
+        road = _shift(t, half)
+        for arr in (road.x, road.y, road.z):
             arr.setflags(write=False)   # shared by the tasks that hit the cache
-    _ROADS[key] = hit   # most recently used last
-    while len(_ROADS) > 1 and (len(_ROADS) > ROAD_CACHE_SIZE or sum(
-            r.z.nbytes for r in _ROADS.values()) > ROAD_CACHE_BYTES):
-        _ROADS.pop(next(iter(_ROADS)))
-    return hit
+        return road
+
+    return lru_lookup(_ROADS, key, build, nbytes=lambda r: r.z.nbytes,
+                      max_bytes=ROAD_CACHE_BYTES, max_items=ROAD_CACHE_SIZE)
 
 
 def _shift(t: Any, half: float) -> Any:
