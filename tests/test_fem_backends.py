@@ -18,7 +18,9 @@ from vbi_backends.backends.modal import ModalBridge
 from vbi_backends.bridges.deck import girder_deck, slab
 from vbi_backends.bridges.frame import FrameSection
 from vbi_backends.bridges.matrices import from_matrices
-from vbi_backends.scenario import Bump, Scenario, VehiclePass
+from vbi_backends.features import Bump
+from vbi_backends.motion import VehiclePass
+from vbi_backends.scenario import Scenario
 from vbi_backends.vehicles import build, h20_44, moving_force
 
 VEH = h20_44()

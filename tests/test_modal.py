@@ -19,7 +19,8 @@ from vbi_backends.backends import simulate
 from vbi_backends.backends.modal import ModalBridge
 from vbi_backends.bridges.deck import slab
 from vbi_backends.bridges.presets import continuous_slab, girder_bridge
-from vbi_backends.scenario import Scenario, VehiclePass
+from vbi_backends.motion import VehiclePass
+from vbi_backends.scenario import Scenario
 from vbi_backends.vehicles import h20_44, moving_force
 
 VEH = h20_44()

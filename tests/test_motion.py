@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import vbi_backends as vbi
-from vbi_backends.scenario import SpeedProfile
+from vbi_backends.motion import SpeedProfile
 
 
 def beam(length: float = 10.0):

@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 import roadsurf as rs
 import vbi_backends as vbi
 from vbi_backends import registry
-from vbi_backends.scenario import road_elevation
+from vbi_backends.contact import road_elevation
 from vbi_backends.scenario_io import scenario_from_dict
 
 

@@ -19,7 +19,8 @@ import pytest
 from vbi_backends.backends import get_backend
 from vbi_backends.bridges.beam import beam
 from vbi_backends.bridges.deck import slab
-from vbi_backends.scenario import Bump, Scenario
+from vbi_backends.features import Bump
+from vbi_backends.scenario import Scenario
 from vbi_backends.vehicles import h20_44
 
 FIELDS = ("contact_force", "in_contact", "vehicle_displacement", "vehicle_acceleration",

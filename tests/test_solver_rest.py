@@ -18,7 +18,8 @@ import pytest
 from vbi_backends.backends import _solver, simulate
 from vbi_backends.bridges.beam import beam
 from vbi_backends.bridges.deck import slab
-from vbi_backends.scenario import Scenario, VehiclePass
+from vbi_backends.motion import VehiclePass
+from vbi_backends.scenario import Scenario
 from vbi_backends.vehicles import h20_44, moving_force
 
 FIELDS = ("contact_force", "in_contact", "vehicle_displacement", "vehicle_acceleration",

@@ -17,7 +17,7 @@ import pytest
 
 import roadsurf as rs
 import vbi_backends as vbi
-from vbi_backends.scenario import lateral_weights, road_elevation
+from vbi_backends.contact import lateral_weights, road_elevation
 from vbi_backends.study import Study, run_study
 
 PSD = rs.ISO8608("C")

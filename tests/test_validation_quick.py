@@ -81,7 +81,7 @@ def test_paper_study_slow_trucks_run_in_for_their_own_settling_time():
     # further along it so that it runs in for the same settling time (exact arithmetic).
     import vbi_backends as vbi
     from validation.paper_study import run_in_start
-    from vbi_backends.scenario import RUN_IN_TOLERANCE, run_in_approach
+    from vbi_backends.motion import RUN_IN_TOLERANCE, run_in_approach
 
     veh = vbi.vehicles.h20_44()
     approach = run_in_approach([vbi.VehiclePass(veh, 35.0, 0.0)])

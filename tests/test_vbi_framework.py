@@ -303,7 +303,7 @@ def test_wk_digital_filter_gain(f):
 
 
 def test_tyre_envelopment_moving_average():
-    from vbi_backends.scenario import road_elevation
+    from vbi_backends.contact import road_elevation
 
     x = np.arange(0.0, 50.0, 0.01)
     k = 2 * math.pi / 0.8  # 0.8 m wavelength

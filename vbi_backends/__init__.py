@@ -16,8 +16,10 @@ __version__ = "0.1.0"
 
 from . import bridges, codes, damage, fatigue, vehicles
 from .backends import Backend, backends, get_backend, register, simulate, simulate_batch
+from .features import Bump, JointGap, JointStep, RoadFeature, SettlementDip
+from .motion import VehiclePass
 from .result import Liftoff, Result
-from .scenario import Bump, JointGap, JointStep, RoadFeature, Scenario, SettlementDip, VehiclePass
+from .scenario import Scenario
 from .scenario_io import load_scenario
 
 
