@@ -35,6 +35,7 @@ from .coherence import (
 from .io import read_road
 from .iri import SegmentIRI, hri, iri, mri
 from .isotropic import IsotropicSpectrum, isotropic_spectrum
+from .measured import MeasuredRoad, analyse_measured
 from .profiles import Profile, profile
 from .psd import (
     ISO8608,
@@ -99,3 +100,4 @@ __all__ = [
     "tracks",
 ]
 __all__ += ["SegmentIRI", "hri", "iri", "mri"]
+__all__ += ["MeasuredRoad", "analyse_measured"]

@@ -463,11 +463,11 @@ def test_articulated_truck_runs_on_the_vertical_backend():
 
 
 def test_articulated_vehicles_reach_both_front_doors_and_contact_masses():
-    from vbi_backends import registry
+    from vbi_backends import builders
     from vbi_backends.backends.coupled_fem import with_contact_masses
 
     # the parametrised HS20-44 is a vehicle type of scenario and study files
-    v = registry.build_vehicle({"type": "hs20_44", "rear_spacing": 6.0})
+    v = builders.build_vehicle({"type": "hs20_44", "rear_spacing": 6.0})
     ref = vehicles.hs20_44(rear_spacing=6.0)
     np.testing.assert_allclose(v.static_wheel_loads(), ref.static_wheel_loads(), rtol=1e-12)
     # the contact-mass model keeps the fifth wheel: the statics are unchanged (the small

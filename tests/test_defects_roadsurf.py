@@ -102,14 +102,14 @@ def test_cli_tracks_refuses_out_of_bounds_fit(cwd_tmp, capsys, fit_doc):
 
 
 def test_study_fit_description_uses_the_same_loader(tmp_path, fit_doc):
-    from vbi_backends import registry
+    from vbi_backends import builders
 
     (tmp_path / "fit.json").write_text(json.dumps(dict(fit_doc, params={"w": float("nan")})))
     with pytest.raises(ValueError,
                        match=r"fit\.json' is not a coherence fit file \(key 'params\.w'"):
-        registry.road_coherence("fit.json", tmp_path)
+        builders.road_coherence("fit.json", tmp_path)
     (tmp_path / "ok.json").write_text(json.dumps(fit_doc))
-    assert registry.road_coherence("ok.json", tmp_path).values == fit_doc["params"]
+    assert builders.road_coherence("ok.json", tmp_path).values == fit_doc["params"]
 
 
 # --- command line: one line, exit 2 -------------------------------------------------------

@@ -16,7 +16,7 @@ import pytest
 
 import roadsurf as rs
 import vbi_backends as vbi
-from vbi_backends import registry
+from vbi_backends import builders
 from vbi_backends.bridges import beam, slab
 from vbi_backends.cli import main
 from vbi_backends.scenario_io import load_scenario
@@ -82,7 +82,7 @@ def test_measured_offsets_must_be_right_then_left(tmp_path, capsys):
                                   "-1"])
     assert "y_right < y_left" in msg
     with pytest.raises(ValueError, match="y_right < y_left"):
-        registry.read_measured(tmp_path / "pair.erd", [0.9, 0.9])
+        builders.read_measured(tmp_path / "pair.erd", [0.9, 0.9])
 
 
 # ---- memory guards before the work --------------------------------------------------
@@ -367,7 +367,7 @@ def test_measured_psd_file_is_a_road_psd(tmp_path, capsys):
         tmp_path, text + '[road]\npsd = "psd.json"\nseed = 1\ndx = 0.1\n'))
     written = rs.psd_from_dict(json.loads((tmp_path / "psd.json").read_text()))
     n = np.geomspace(*written.band, 7)
-    np.testing.assert_allclose(registry.road_psd({"psd": written.to_dict()}).gd(n),
+    np.testing.assert_allclose(builders.road_psd({"psd": written.to_dict()}).gd(n),
                                written.gd(n), rtol=1e-15)
     assert isinstance(sc.road, rs.Profile)
     study = copy.deepcopy(SYNTH)

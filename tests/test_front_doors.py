@@ -1,6 +1,6 @@
 """The two front doors (`vbi run` scenarios, `vbi study` files) on the user's own inputs.
 
-Both read their models through vbi_backends.registry: the same key names, paths
+Both read their models through vbi_backends.builders: the same key names, paths
 resolved against the file that names them, the user's vehicle / road / fit files,
 a fingerprint that covers every input a task reads, resource guards.
 """
@@ -15,7 +15,7 @@ import pytest
 
 import roadsurf as rs
 import vbi_backends as vbi
-from vbi_backends import registry
+from vbi_backends import builders
 from vbi_backends.scenario_io import load_scenario, scenario_from_dict
 from vbi_backends.study import StudyError, load_study, read_metrics, run_study, simulation
 
@@ -164,8 +164,8 @@ def test_scenario_and_study_share_one_resolver(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path / "vehicles")        # a cwd where the relative path is wrong
     sc, _, _ = load_scenario(sc_file)
     assert sc.passes[0].vehicle.name == "my truck"
-    assert registry.resolve_path("a/b.toml", tmp_path, "x") == tmp_path / "a" / "b.toml"
-    assert registry.resolve_path(str(tmp_path / "c.toml"), "/nowhere", "x") == \
+    assert builders.resolve_path("a/b.toml", tmp_path, "x") == tmp_path / "a" / "b.toml"
+    assert builders.resolve_path(str(tmp_path / "c.toml"), "/nowhere", "x") == \
         tmp_path / "c.toml"
 
 
@@ -185,7 +185,7 @@ def test_both_doors_build_the_same_models_from_the_same_keys(tmp_path):
     np.testing.assert_array_equal(sc.bridge.K.toarray(), br_study.K.toarray())
     np.testing.assert_array_equal(sc.bridge.C.toarray(), br_study.C.toarray())
     v_study = simulation.build_vehicles(st)[0][0]
-    assert registry.vehicle_digest(sc.passes[0].vehicle) == registry.vehicle_digest(v_study)
+    assert builders.vehicle_digest(sc.passes[0].vehicle) == builders.vehicle_digest(v_study)
 
 
 @pytest.mark.parametrize("table, match", [
@@ -196,7 +196,7 @@ def test_both_doors_build_the_same_models_from_the_same_keys(tmp_path):
 ])
 def test_bridge_tables_are_checked_once_for_both_doors(table, match):
     with pytest.raises(ValueError, match=match):
-        registry.build_bridge(table)
+        builders.build_bridge(table)
     with pytest.raises(ValueError, match=match):
         scenario_from_dict({"bridge": table, "vehicle": {"type": "h20_44", "speed": 20.0}})
 
@@ -207,7 +207,7 @@ def test_vehicle_type_errors_list_only_real_vehicle_types():
                             "vehicle": {"type": "build", "speed": 20.0}})
     allowed, _, got = str(err.value).partition("; got ")
     assert got == "'build'"
-    for name in registry.VEHICLE_TYPES:
+    for name in builders.VEHICLE_TYPES:
         assert repr(name) in allowed
     for helper in ("'build'", "'from_dict'", "'available'", "'Vehicle'"):   # helpers: not types
         assert helper not in allowed
@@ -352,7 +352,7 @@ def test_damping_ratio_is_a_fraction_of_critical(build):
 
 def test_text_where_a_number_is_expected_is_refused_in_files():
     with pytest.raises(ValueError, match=r"slab\) length must be a number"):
-        registry.build_bridge({"type": "slab", "length": "20", "width": 8.0,
+        builders.build_bridge({"type": "slab", "length": "20", "width": 8.0,
                                "thickness": 0.8, "E": 3e10, "nu": 0.2, "density": 2500.0})
     with pytest.raises(ValueError, match=r"bumps\[0\] length must be a number"):
         scenario_from_dict({"bridge": {"type": "beam"},
@@ -421,7 +421,7 @@ if given is not None:
         tr = rs.tracks(rs.ISO8608("C"), ys, length, 0.1, seed=seed)
         path = tmp_path_factory.mktemp("t") / f"t{suffix}"
         tr.save(path)
-        road = registry.read_road_file(path)
+        road = builders.read_road_file(path)
         np.testing.assert_array_equal(road.y, tr.y)
         np.testing.assert_array_equal(road.x, tr.x)
         np.testing.assert_array_equal(road.z, tr.z)       # text files keep 17 digits: exact
@@ -434,7 +434,7 @@ if given is not None:
         path = tmp_path_factory.mktemp("g") / f"garbage{suffix}"
         path.write_bytes(content)
         try:
-            road = registry.read_road_file(path)
+            road = builders.read_road_file(path)
         except ValueError as exc:              # never another exception type
             assert str(path) in str(exc)
         else:                                  # only a valid road may come back

@@ -421,7 +421,7 @@ def test_ospgrillage_npz_export_is_refused_with_a_message(tmp_path):
 
 
 def test_study_fingerprint_covers_the_script(tmp_path):
-    from vbi_backends.registry import table_digest
+    from vbi_backends.builders import table_digest
 
     (tmp_path / "deck.py").write_text(SCRIPT)
     table = {"type": "opensees", "script": "deck.py", "deck_z": 0.0}

@@ -16,7 +16,7 @@ import pytest
 
 import roadsurf as rs
 from roadsurf.iri import expected_hri, expected_iri, iri_std
-from vbi_backends import registry
+from vbi_backends import builders
 from vbi_backends.study import Study, StudyError
 from vbi_backends.study.simulation import road_for, road_length
 
@@ -31,7 +31,7 @@ def pair(length: float = 1000.0, dx: float = 0.1, seed: int = 3, offsets=OFFSETS
 @pytest.fixture(scope="module")
 def analysed():
     t = pair(2000.0)
-    return t, registry.analyse_measured(t)
+    return t, rs.analyse_measured(t)
 
 
 def test_measured_psd_follows_the_source_within_welch_statistics(analysed):
@@ -122,7 +122,7 @@ W_TRUE = 2.0   # fit_coherence(PSD, b) of the semi-analytical coherence gives w 
 
 def test_measured_coherence_fit_is_unbiased(ensemble):
     # model-weighted refit: the ensemble mean of w within 3 standard errors of the truth
-    w, se = _mean_w([registry.analyse_measured(t).coherence.values["w"] for t in ensemble])
+    w, se = _mean_w([rs.analyse_measured(t).coherence.values["w"] for t in ensemble])
     assert abs(w - W_TRUE) < 3 * se, (w, se)
 
 
@@ -138,7 +138,7 @@ def test_fit_coherence_measured_is_unbiased(ensemble):
 def test_measured_lines_by_offsets_or_by_the_two_path_rule():
     t = pair(100.0)
     # offsets within the tolerance: each path gets its nearest line
-    got = registry.measured_lines(t, [-0.9, 0.9], 50.0)
+    got = builders.measured_lines(t, [-0.9, 0.9], 50.0)
     assert got.x[0] == 0.0 and got.x[-1] >= 50.0 and got.x[-2] < 50.0
     nx = got.nx
     # each line minus its least-squares line (numpy.polyfit, independent of the code)
@@ -147,34 +147,34 @@ def test_measured_lines_by_offsets_or_by_the_two_path_rule():
     np.testing.assert_array_equal(got.y, [-0.9, 0.9])
     # grade, datum and cross-fall in the file do not change the road
     tilted = rs.Tracks(x=t.x + 7.0, y=t.y, z=t.z + np.array([[100.0], [100.1]]) + 0.02 * t.x)
-    np.testing.assert_allclose(registry.measured_lines(tilted, [-0.9, 0.9], 50.0).z, ref,
+    np.testing.assert_allclose(builders.measured_lines(tilted, [-0.9, 0.9], 50.0).z, ref,
                                rtol=0, atol=1e-11)
     # mirrored file offsets: matched by offset, so the lines swap
     flip = rs.Tracks(x=t.x, y=t.y, z=t.z[::-1])  # Tracks keep y increasing: swap the rows
-    np.testing.assert_array_equal(registry.measured_lines(flip, [-0.9, 0.9], 50.0).z,
+    np.testing.assert_array_equal(builders.measured_lines(flip, [-0.9, 0.9], 50.0).z,
                                   got.z[::-1])
     # two other paths: the lines in lateral order (smaller y under the smaller path),
     # whatever the order of the file's channels
-    wide = registry.measured_lines(flip, [-1.2, 1.2], 50.0)
+    wide = builders.measured_lines(flip, [-1.2, 1.2], 50.0)
     np.testing.assert_array_equal(wide.z, got.z[::-1])
     np.testing.assert_array_equal(wide.y, [-1.2, 1.2])
     with pytest.raises(ValueError, match="wheel paths"):
-        registry.measured_lines(t, [-2.0, -0.9, 0.9], 50.0)
+        builders.measured_lines(t, [-2.0, -0.9, 0.9], 50.0)
     with pytest.raises(ValueError, match="measured road is 100 m long"):
-        registry.measured_lines(t, [-0.9, 0.9], 150.0)
+        builders.measured_lines(t, [-0.9, 0.9], 150.0)
 
 
 def test_read_measured_refuses_a_single_line_and_a_missing_file(tmp_path):
     rs.profile(PSD, 50.0, 0.1, seed=1).save(tmp_path / "one.csv")
     with pytest.raises(ValueError, match=r"\[road\] measured: .*2 lines"):
-        registry.read_measured(tmp_path / "one.csv")
+        builders.read_measured(tmp_path / "one.csv")
     with pytest.raises(ValueError, match="not found"):
-        registry.read_measured(tmp_path / "none.erd")
+        builders.read_measured(tmp_path / "none.erd")
 
 
 def test_analyse_measured_refuses_a_short_pair():
     with pytest.raises(ValueError, match="1/3-octave bands"):
-        registry.analyse_measured(pair(3.0))
+        rs.analyse_measured(pair(3.0))
 
 
 # -- studies -----------------------------------------------------------------------
@@ -205,12 +205,12 @@ def study(base_dir, **tables) -> Study:
 
 def test_study_measured_roads(study_dir):
     st = study(study_dir)
-    br = registry.build_bridge(st.bridge)
+    br = builders.build_bridge(st.bridge)
     roads = {t.key: road_for(st, t, br) for t in st.tasks()}
     src = rs.read_road(study_dir / "pair.erd")
     m0 = roads["0|15.0|measured|planar"]
     assert m0.x[-1] >= road_length(st, br)
-    np.testing.assert_array_equal(m0.z, registry.measured_lines(   # the file itself
+    np.testing.assert_array_equal(m0.z, builders.measured_lines(   # the file itself
         src, [-0.915, 0.915], road_length(st, br)).z)
     # (detrended: the file minus a straight line per line)
     assert np.max(np.abs(np.diff(m0.z - src.z[:, :m0.nx], 2, axis=1))) < 1e-15
@@ -220,7 +220,7 @@ def test_study_measured_roads(study_dir):
     f0, f1 = roads["0|15.0|measured-fit|planar"], roads["1|15.0|measured-fit|planar"]
     np.testing.assert_array_equal(roads["0|20.0|measured-fit|planar"].z, f0.z)   # paired
     assert not np.array_equal(f0.z, f1.z)
-    m = registry.measured_road(study_dir / "pair.erd")
+    m = builders.measured_road(study_dir / "pair.erd")
     ref = rs.tracks(m.psd, [-0.915, 0.915], road_length(st, br), 0.1, coherence=m.coherence,
                     seed=np.random.SeedSequence(7, spawn_key=(0,)))
     np.testing.assert_array_equal(f0.z, ref.z)
@@ -258,9 +258,9 @@ def test_foreign_erd_needs_offsets(study_dir):
     with pytest.raises(StudyError, match="measured_offsets"):
         study(study_dir, road={"measured": "foreign.erd"})
     st = study(study_dir, road={"measured": "foreign.erd", "measured_offsets": [-0.9, 0.9]})
-    br = registry.build_bridge(st.bridge)
+    br = builders.build_bridge(st.bridge)
     road = road_for(st, st.tasks()[0], br)
-    np.testing.assert_allclose(road.z, registry.measured_lines(t, [-0.9, 0.9],
+    np.testing.assert_allclose(road.z, builders.measured_lines(t, [-0.9, 0.9],
                                road.x[-1]).z, rtol=0, atol=1e-15)
 
 
@@ -296,7 +296,7 @@ def test_vbi_measured_prints_the_analysis_and_writes_study_inputs(tmp_path, caps
     assert main(["measured", str(tmp_path / "pair.erd"), "--fit", str(fit),
                  "--psd", str(spec)]) == 0
     out = capsys.readouterr().out
-    m = registry.analyse_measured(rs.read_road(tmp_path / "pair.erd"))
+    m = rs.analyse_measured(rs.read_road(tmp_path / "pair.erd"))
     assert f"HRI {m.hri:.4f} m/km" in out and "class C" in out
     assert rs.CoherenceFit.from_json(fit.read_text()).values == m.coherence.values
     psd = rs.psd_from_dict(json.loads(spec.read_text()))

@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 import roadsurf as rs
 import vbi_backends as vbi
-from vbi_backends import registry
+from vbi_backends import builders
 from vbi_backends.contact import road_elevation
 from vbi_backends.scenario_io import scenario_from_dict
 
@@ -164,11 +164,11 @@ def test_scenario_file_accepts_features_where_bumps_are_accepted():
     assert [type(b).__name__ for b in sc.bumps] == ["Bump", "JointStep", "JointGap",
                                                     "SettlementDip"]
     with pytest.raises(ValueError, match=r"joint_step.*JointStep length"):
-        registry.build_bump({"type": "joint_step", "x": 5.0, "height": 0.01, "length": -1.0})
+        builders.build_bump({"type": "joint_step", "x": 5.0, "height": 0.01, "length": -1.0})
     with pytest.raises(ValueError, match="type must be one of"):
-        registry.build_bump({"type": "pothole", "x": 5.0})
+        builders.build_bump({"type": "pothole", "x": 5.0})
     with pytest.raises(ValueError, match="unknown key 'height'"):
-        registry.build_bump({"type": "joint_gap", "x": 5.0, "height": 0.01})
+        builders.build_bump({"type": "joint_gap", "x": 5.0, "height": 0.01})
 
 
 def test_study_files_accept_road_features_and_run_them():

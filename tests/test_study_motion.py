@@ -7,7 +7,7 @@ import copy
 import numpy as np
 import pytest
 
-from vbi_backends import registry
+from vbi_backends import builders
 from vbi_backends.scenario_io import scenario_from_dict
 from vbi_backends.study import Study, StudyError, simulate_task
 from vbi_backends.study.simulation import _scenario, build_bridge, road_for, study_approach
@@ -29,14 +29,14 @@ def study(**vehicle) -> Study:
 
 
 def test_constant_acceleration_profile_is_v0_plus_a_t():
-    p = registry.build_speed_profile({"type": "constant_acceleration", "a": -2.0,
+    p = builders.build_speed_profile({"type": "constant_acceleration", "a": -2.0,
                                       "t_start": 0.5}, "sp", 20.0)
     t = np.array([0.0, 0.5, 3.0, 10.5, 12.0])
     # by hand: 20 until 0.5 s, then 20 - 2 (t - 0.5) down to 0 at 10.5 s, then at rest
     np.testing.assert_allclose(p.speed(t), [20.0, 20.0, 15.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(p.acceleration([1.0, 11.0]), [-2.0, 0.0])
     assert p.distance(10.5) == pytest.approx(20 * 0.5 + 20.0 ** 2 / (2 * 2.0), rel=1e-12)
-    up = registry.build_speed_profile({"type": "constant_acceleration", "a": 1.5, "v1": 26.0},
+    up = builders.build_speed_profile({"type": "constant_acceleration", "a": 1.5, "v1": 26.0},
                                       "sp", 20.0)
     assert up.t == (0.0, 4.0) and up.v == (20.0, 26.0)
 
@@ -53,7 +53,7 @@ def test_constant_acceleration_profile_is_v0_plus_a_t():
 ])
 def test_bad_speed_profile_names_the_key(table, match):
     with pytest.raises(ValueError, match=match) as e:
-        registry.build_speed_profile(table, "[vehicle] speed_profile", 20.0)
+        builders.build_speed_profile(table, "[vehicle] speed_profile", 20.0)
     assert "speed_profile" in str(e.value)
 
 

@@ -395,7 +395,7 @@ def measured_twin(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 
     import roadsurf as rs
-    from vbi_backends import registry
+    from vbi_backends import builders
     from vbi_backends.study.simulation import measured_road, road_for
 
     psd, dx, b = rs.ISO8608("C"), 0.1, 1.83
@@ -406,7 +406,7 @@ def measured_twin(ctx: Context) -> Outcome:
         src.save(erd)
         st = _twin_study(erd, 1000.0, n_tw)
         m = measured_road(st)
-        bridge = registry.build_bridge(st.bridge)
+        bridge = builders.build_bridge(st.bridge)
         tasks = [t for t in st.tasks() if t.description == "measured-fit"]
         twins = np.array([road_for(st, t, bridge).z for t in tasks])
         # 'measured' is the file's lines, each minus its least-squares line

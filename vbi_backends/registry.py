@@ -13,76 +13,11 @@ from collections.abc import Sequence
 
 from roadsurf.measured import MeasuredRoad, analyse_measured, measured_psd
 
-from .builders import (
-    BRIDGE_TYPES,
-    DESCRIPTIONS,
-    MEASURED_DESCRIPTIONS,
-    MEASURED_PATH_TOLERANCE,
-    METRICS,
-    MIN_SPEED,
-    ROAD_FEATURE_TYPES,
-    ROAD_SPECTRUM_KEYS,
-    VEHICLE_TYPES,
-    build_bridge,
-    build_bump,
-    build_speed_profile,
-    build_vehicle,
-    callable_identity,
-    check_speed,
-    file_digest,
-    inline_psd_file,
-    input_files,
-    is_fit_file,
-    measured_lines,
-    measured_road,
-    read_measured,
-    read_psd_file,
-    read_road_file,
-    resolve_path,
-    road_coherence,
-    road_psd,
-    table_digest,
-    vehicle_digest,
-    wheel_paths,
-)
+from . import builders
+from .builders import *  # noqa: F403  (this module is the builders' compatibility face)
 
-__all__ = [
-    "BRIDGE_TYPES",
-    "DESCRIPTIONS",
-    "MEASURED_DESCRIPTIONS",
-    "MEASURED_PATH_TOLERANCE",
-    "METRICS",
-    "MIN_SPEED",
-    "ROAD_FEATURE_TYPES",
-    "ROAD_MARGIN",
-    "ROAD_SPECTRUM_KEYS",
-    "VEHICLE_TYPES",
-    "MeasuredRoad",
-    "analyse_measured",
-    "build_bridge",
-    "build_bump",
-    "build_speed_profile",
-    "build_vehicle",
-    "callable_identity",
-    "check_speed",
-    "file_digest",
-    "inline_psd_file",
-    "input_files",
-    "is_fit_file",
-    "measured_lines",
-    "measured_psd",
-    "measured_road",
-    "read_measured",
-    "read_psd_file",
-    "read_road_file",
-    "resolve_path",
-    "road_coherence",
-    "road_length",
-    "road_psd",
-    "table_digest",
-    "vehicle_digest",
-    "wheel_paths",
-]
+__all__ = ["ROAD_MARGIN", "MeasuredRoad", "analyse_measured", "measured_psd", "road_length"]
+__all__ += builders.__all__
 
 #: Road length beyond the lead vehicle's front axle at the end of the run, m.
 ROAD_MARGIN = 2.0

@@ -52,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from . import registry
+from . import builders
 from .vehicles.model import Vehicle, build
 
 __all__ = ["TRAFFIC_STREAM", "Distribution", "Traffic", "TrafficVehicle", "platoon",
@@ -216,7 +216,7 @@ class Traffic:
         if "wim" in table:
             if "gap" in table:
                 raise ValueError(f"{where} gap: a WIM table brings its own spacings")
-            path = registry.resolve_path(table["wim"], base_dir, f"{where} wim")
+            path = builders.resolve_path(table["wim"], base_dir, f"{where} wim")
             names, weights, gaps = _read_wim(path, f"{where} wim")
             n = len(names)
             out = cls(count, tuple(names), (1.0 / n,) * n,
@@ -347,7 +347,7 @@ def vehicle_table(name: str) -> dict[str, Any]:
 
     if name.endswith(".toml"):
         return {"file": name}
-    if name in registry.VEHICLE_TYPES and name not in ("load", "moving_force"):
+    if name in builders.VEHICLE_TYPES and name not in ("load", "moving_force"):
         return {"type": name}
     if name in library.available():
         return {"type": "load", "name_or_path": name}
@@ -372,7 +372,7 @@ def platoon(traffic: Traffic, seed: int, sample: int,
     drawn = traffic.draw(seed, sample)
     built = []
     for i, d in enumerate(drawn):
-        veh = registry.build_vehicle(vehicle_table(d.vehicle), base_dir, f"traffic[{i}]")
+        veh = builders.build_vehicle(vehicle_table(d.vehicle), base_dir, f"traffic[{i}]")
         built.append(veh if d.gross_weight is None else scale_vehicle(veh, d.gross_weight))
     starts = [0.0] * len(built)
     for k in range(len(built) - 2, -1, -1):

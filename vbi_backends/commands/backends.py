@@ -24,13 +24,13 @@ def run(args: argparse.Namespace) -> int:
     import importlib
 
     # (the package attribute vbi_backends.backends is the backends() function)
-    registry = importlib.import_module("vbi_backends.backends")
+    backend_registry = importlib.import_module("vbi_backends.backends")
 
-    for name in registry.backends():
-        cls = registry.get_backend(name)
+    for name in backend_registry.backends():
+        cls = backend_registry.get_backend(name)
         print(f"{name:14s} {cls.description}")
     if args.all:
-        for name, target in registry._candidates().items():
-            if registry._resolve(name, target) is None:
-                print(f"{name:14s} NOT AVAILABLE: {registry._FAILED.get(name)}")
+        for name, target in backend_registry._candidates().items():
+            if backend_registry._resolve(name, target) is None:
+                print(f"{name:14s} NOT AVAILABLE: {backend_registry._FAILED.get(name)}")
     return 0

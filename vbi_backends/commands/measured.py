@@ -8,12 +8,12 @@ import json
 NAME = "measured"
 HELP = """Analyse a measured left/right profile pair (ERD, CSV, NPZ or JSON tracks).
 
-Prints what a study with [road] measured = FILE uses (vbi_backends.registry.
-analyse_measured): the content band and the tabulated spectrum, the ISO 8608
-class, IRI of each line, HRI and MRI (m/km), and the coherence model fitted over
-the content band. --fit writes the coherence fit (a study description file or
-'roadsurf tracks --coherence'); --psd writes the spectrum table, which a
-scenario's or a study's [road] psd = "FILE" reads (or roadsurf.psd_from_dict).
+Prints what a study with [road] measured = FILE uses (roadsurf.analyse_measured):
+the content band and the tabulated spectrum, the ISO 8608 class, IRI of each
+line, HRI and MRI (m/km), and the coherence model fitted over the content band.
+--fit writes the coherence fit (a study description file or 'roadsurf tracks
+--coherence'); --psd writes the spectrum table, which a scenario's or a study's
+[road] psd = "FILE" reads (or roadsurf.psd_from_dict).
 
 example:
   vbi measured pair.erd --fit pair_fit.json --psd pair_psd.json
@@ -43,13 +43,14 @@ def _check_json(path: str | None, name: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from roadsurf.measured import analyse_measured
     from roadsurf.paths import atomic_path
-    from vbi_backends import registry
+    from vbi_backends.builders import read_measured
 
     _check_json(args.fit, "--fit")
     _check_json(args.psd, "--psd")
-    road = registry.read_measured(args.file, args.offsets, "file")
-    m = registry.analyse_measured(road, model=args.model)
+    road = read_measured(args.file, args.offsets, "file")
+    m = analyse_measured(road, model=args.model)
     lo, hi = m.psd.band
     print(f"{args.file}: 2 lines at y = {road.y.tolist()} m (separation {m.separation:g} m), "
           f"{road.x[-1] - road.x[0]:g} m at dx = {road.dx:g} m")
