@@ -44,6 +44,7 @@ __all__ = [
     "register",
     "simulate",
     "simulate_batch",
+    "unavailable",
 ]
 
 ENTRY_POINT_GROUP = "vbi_backends"
@@ -109,6 +110,15 @@ def _resolve(name: str, target: Any) -> type[Backend] | None:
 def backends() -> list[str]:
     """Names of the available backends (built-in, plug-ins, runtime), sorted."""
     return sorted(n for n, t in _candidates().items() if _resolve(n, t) is not None)
+
+
+def unavailable() -> dict[str, str]:
+    """Registered backends that cannot be loaded: ``{name: reason}`` (the import error).
+
+    In registration order (built-in, plug-ins, runtime); empty when every
+    registered backend loads.
+    """
+    return {n: _FAILED.get(n, "") for n, t in _candidates().items() if _resolve(n, t) is None}
 
 
 def get_backend(name: str | type[Backend]) -> type[Backend]:

@@ -30,7 +30,6 @@ def run(args: argparse.Namespace) -> int:
         cls = backend_registry.get_backend(name)
         print(f"{name:14s} {cls.description}")
     if args.all:
-        for name, target in backend_registry._candidates().items():
-            if backend_registry._resolve(name, target) is None:
-                print(f"{name:14s} NOT AVAILABLE: {backend_registry._FAILED.get(name)}")
+        for name, why in backend_registry.unavailable().items():
+            print(f"{name:14s} NOT AVAILABLE: {why}")
     return 0
