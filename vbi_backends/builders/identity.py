@@ -26,6 +26,7 @@ __all__ = ["callable_identity", "input_files", "table_digest", "vehicle_digest"]
 
 
 def _jsonable(value: Any) -> Any:
+    """``value`` as JSON-ready data: dataclasses as dicts, floats as exact ``repr`` text."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, (list, tuple)):
@@ -36,13 +37,38 @@ def _jsonable(value: Any) -> Any:
 
 
 def vehicle_digest(vehicle: Any) -> str:
-    """SHA-256 of a vehicle's resolved parameters (its :class:`VehicleSpec`, exact floats)."""
+    """SHA-256 of a vehicle's resolved parameters (its :class:`VehicleSpec`, exact floats).
+
+    Parameters
+    ----------
+    vehicle : vbi_backends.vehicles.Vehicle
+        Any built vehicle (its ``spec``: masses, stiffnesses, geometry).
+
+    Returns
+    -------
+    str
+        64 hex digits; equal for two vehicles with bit-equal parameters, however
+        they were written (library name, TOML file or factory keywords).
+    """
     text = json.dumps(_jsonable(vehicle.spec), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
 def callable_identity(fn: Callable[..., Any]) -> dict[str, str]:
-    """``{"name": "module:qualname", "source": sha256 of its source}`` (source "" if unknown)."""
+    """The identity of a task function: its import name and a digest of its source.
+
+    Parameters
+    ----------
+    fn : callable
+        The function.
+
+    Returns
+    -------
+    dict
+        ``{"name": "module:qualname", "source": sha256 of its source text}``;
+        ``source`` is ``""`` when the source cannot be read (a built-in, a lambda
+        typed at the prompt).
+    """
     name = f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
     try:
         src = inspect.getsource(fn)

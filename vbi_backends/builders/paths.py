@@ -40,7 +40,13 @@ def resolve_path(value: Any, base_dir: str | os.PathLike[str] | None, where: str
 
 
 def file_digest(path: str | os.PathLike[str], where: str = "file") -> str:
-    """SHA-256 of a file's bytes (``ValueError`` naming ``where`` if it cannot be read)."""
+    """SHA-256 of a file's bytes, 64 hex digits.
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read (the message names ``where``, the path and why).
+    """
     try:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()
     except OSError as exc:
