@@ -304,7 +304,7 @@ def _measured_cached(path: str, digest: str, offsets: tuple[float, ...] | None,
 
 def measured_road(path: str | os.PathLike[str], offsets: Any = None,
                   where: str = "[road] measured") -> MeasuredRoad:
-    """:func:`analyse_measured` of the pair in ``path`` (:func:`read_measured`),
+    """:func:`roadsurf.measured.analyse_measured` of the pair in ``path`` (:func:`read_measured`),
     cached per process by the file's path, bytes and ``offsets``."""
     off = None if offsets is None else tuple(float(v) for v in offsets)
     return _measured_cached(str(path), file_digest(path, where), off, where)
@@ -321,7 +321,8 @@ def measured_lines(road: Any, paths: Any, length: float,
     wheel path; the file's offsets are then ignored). The road starts at the
     file's first sample (``x = 0``) and keeps the file's sampling; it is cut
     to the first sample at or beyond ``length``. Each line is then detrended
-    (its least-squares line over that stretch removed): the grade, datum and
+    (its least-squares line over that stretch removed,
+    :func:`roadsurf.measured.detrend_lines`): the grade, datum and
     cross-fall of a measured file are not roughness on a bridge deck (the PSD
     estimate detrends its segments likewise).
 
