@@ -18,7 +18,7 @@ is another thing: it names solvers):
 * :mod:`~vbi_backends.builders.paths`: paths named in a file resolve against
   that file's folder (:func:`resolve_path`), never against the working directory.
 
-The builders import the models (bridges, vehicles, scenario) and roadsurf,
+The builders import the models (bridges, vehicles, road features, motion) and roadsurf,
 never the front doors (study, commands, scenario files) above them.
 """
 

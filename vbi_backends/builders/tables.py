@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 
 from .. import bridges, vehicles
-from ..scenario import Bump, JointGap, JointStep, SettlementDip, SpeedProfile
+from ..features import Bump, JointGap, JointStep, SettlementDip
+from ..motion import SpeedProfile
 from .paths import resolve_path
 
 __all__ = [
