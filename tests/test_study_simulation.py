@@ -233,7 +233,7 @@ def test_pool_survives_numba_threads_started_in_the_parent(tmp_path):
     # numba's parallel thread pool does not survive fork(): once the parent has run a
     # parallel kernel (here a randomization surface), forked workers that generate
     # "surface" roads used to crash; the runner then starts its pool by forkserver.
-    from vbi_backends.study.runner import _numba_threads_started, _start_method
+    from vbi_backends.study.pool import _numba_threads_started, _start_method
 
     rs.surface_at(rs.ISO8608("C"), np.linspace(0.0, 5.0, 20), np.array([-0.9, 0.9]), seed=3)
     assert _numba_threads_started()

@@ -11,7 +11,9 @@ differences are paired.
 >>> run = run_study(load_study("study.toml"), "results/", workers=2)  # doctest: +SKIP
 
 Modules: :mod:`.definition` (TOML file, validation, tasks, seeds),
-:mod:`.runner` (:func:`run_study` on any ``concurrent.futures.Executor``),
+:mod:`.runner` (:func:`run_study` on any ``concurrent.futures.Executor``), :mod:`.pool`
+(the default local process pool), :mod:`.progress` (progress bar), :mod:`.identity` (the
+code identity a store records),
 :mod:`.store` (SQLite store with resume), :mod:`.summary` (tables, paired
 confidence intervals), :mod:`.report` (CSV, Markdown, figures),
 :mod:`.tasks` (task functions). See ``docs/studies.md``.

@@ -13,30 +13,24 @@ Workers run :func:`execute_task`, a top-level (picklable) function that calls
 the task function and turns any exception into a ``"failed"``
 :class:`~vbi_backends.study.store.TaskOutcome` (error and traceback), so a
 failing task never stops the others.
+
+The local pool is in :mod:`.pool`, the progress bar in :mod:`.progress` and the code
+identity a store records in :mod:`.identity`.
 """
 
 from __future__ import annotations
 
-import ast
-import contextlib
 import dataclasses
 import functools
-import hashlib
 import itertools
-import multiprocessing
 import os
-import pickle
-import pickletools
-import signal
 import socket
 import sqlite3
-import sys
-import threading
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Mapping
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +39,9 @@ from typing import IO, Any
 from roadsurf.checks import format_bytes
 
 from .definition import Study, StudyError, Task, load_study
+from .identity import TaskFn, code_identity, task_identity
+from .pool import ExternalExecutor, LocalPool, default_workers, kill_pool, pool_plan
+from .progress import FailureLog, Progress
 from .store import StudyStore, TaskOutcome
 
 __all__ = [
@@ -55,6 +52,7 @@ __all__ = [
     "cell_key",
     "check_grid_size",
     "code_identity",
+    "default_workers",
     "execute_batch",
     "execute_task",
     "prepare_task",
@@ -62,15 +60,9 @@ __all__ = [
     "task_identity",
 ]
 
-TaskFn = Callable[[Study, Task], Any]
 
 #: Stop the study after this many consecutive isolated tasks killed their worker.
 _MAX_CRASHES_IN_A_ROW = 3
-
-
-# ----------------------------------------------------------------------------
-# Worker side
-# ----------------------------------------------------------------------------
 
 def execute_task(task_fn: TaskFn, study: Study, task: Task) -> TaskOutcome:
     """Run one task in a worker and package its outcome.
@@ -109,10 +101,8 @@ def execute_task(task_fn: TaskFn, study: Study, task: Task) -> TaskOutcome:
         err = f"{_one_line(exc)}\n{traceback.format_exc()}"
         return TaskOutcome(task.key, "failed", {}, err, time.perf_counter() - t0, worker)
 
-
 #: Default tasks per executor call for a task function with ``run_cell``.
 CELL_BATCH = 16
-
 
 def execute_batch(task_fn: TaskFn, study: Study, tasks: tuple[Task, ...]) -> list[TaskOutcome]:
     """Run several tasks in one worker call, in order.
@@ -135,13 +125,11 @@ def execute_batch(task_fn: TaskFn, study: Study, tasks: tuple[Task, ...]) -> lis
         out += _execute_cell(task_fn, cell_fn, study, tuple(group))
     return out
 
-
 def cell_function(task_fn: TaskFn) -> Callable[..., Any] | None:
     """``task_fn.run_cell`` if callable (a task function bound to ``[task]`` options by
     :func:`functools.partial` has none: its tasks run one at a time)."""
     fn = getattr(task_fn, "run_cell", None)
     return fn if callable(fn) else None
-
 
 def cell_key(study: Study, task: Task) -> tuple[Any, ...]:
     """The cell of ``task``: what its crossing shares with other tasks except the road.
@@ -161,7 +149,6 @@ def cell_key(study: Study, task: Task) -> tuple[Any, ...]:
     idx = tuple(task.index)
     return (idx[1], idx[3], *idx[4:], task.sample if study.traffic else None)
 
-
 def _execute_cell(task_fn: TaskFn, cell_fn: Callable[..., Any], study: Study,
                   group: tuple[Task, ...]) -> list[TaskOutcome]:
     """The tasks of one cell through ``cell_fn`` (one at a time if it raises)."""
@@ -178,7 +165,6 @@ def _execute_cell(task_fn: TaskFn, cell_fn: Callable[..., Any], study: Study,
     return [dataclasses.replace(execute_task(_Returns(o), study, t), elapsed=share)
             for o, t in zip(outs, group)]
 
-
 class _Returns:
     """A task function that returns a result already computed (``run_cell``'s), so that
     :func:`execute_task` checks and records it like any other."""
@@ -189,195 +175,10 @@ class _Returns:
     def __call__(self, study: Study, task: Task) -> Any:
         return self.value
 
-
 def _one_line(exc: BaseException) -> str:
     """``"Type: message"`` with the message's whitespace (newlines too) collapsed."""
     msg = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
-
-
-def _watch_parent(parent: int) -> None:  # pragma: no cover - runs in worker processes
-    """Exit this worker when its parent process dies (e.g. the runner was SIGKILLed)."""
-    while True:
-        time.sleep(0.5)
-        if os.getppid() != parent:
-            os._exit(1)
-
-
-def _worker_init() -> None:  # pragma: no cover - runs in worker processes
-    """Set up a worker of the default pool.
-
-    Ctrl-C reaches every process of the terminal's foreground group: workers
-    ignore SIGINT (the parent stops them), and take back the default SIGTERM
-    action (a CLI's handler inherited through ``fork`` would print a traceback
-    in every worker when the parent stops the pool). MKL (the ``pardiso`` solver of
-    large decks) runs one thread per worker unless ``MKL_NUM_THREADS`` is set: the pool
-    already has a worker per core, and MKL's default of a thread per core in every worker
-    oversubscribes them.
-    """
-    os.environ.setdefault("MKL_NUM_THREADS", "1")
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
-
-
-def code_identity(task_fn: TaskFn | None = None) -> str:
-    """The identity of the code that computes a study's results.
-
-    ``"roadsurf-vbi <version>, sources <digest>"``: the digest (BLAKE2b, 64 bits) covers
-    every file of the installed ``roadsurf`` and ``vbi_backends`` packages (sources and
-    data such as the vehicle library; not ``__pycache__``) and the source file of
-    ``task_fn``'s module when it lies outside them (a user's task function). A store
-    records it (:class:`~vbi_backends.study.store.StudyStore`), so that a study resumed
-    after any change of that code (an upgrade, an edited task) is refused instead of
-    mixing results of two codes. Files that a study reads (a vehicle TOML, a measured
-    road) are covered by the study's fingerprint instead.
-
-    Parameters
-    ----------
-    task_fn : callable, optional
-        The study's task function (a :func:`functools.partial` is unwrapped); ``None``:
-        the packages only.
-
-    Returns
-    -------
-    str
-        E.g. ``"roadsurf-vbi 0.1.0, sources f147394313f8883a"`` (16 hexadecimal digits).
-    """
-    import vbi_backends
-
-    h = hashlib.blake2b(_packages_digest().encode(), digest_size=8)
-    fn: Any = task_fn
-    while isinstance(fn, functools.partial):
-        fn = fn.func
-    path = getattr(sys.modules.get(getattr(fn, "__module__", "") or ""), "__file__", None)
-    if path and not any(Path(path).resolve().is_relative_to(root) for root in _package_roots()):
-        h.update(fn.__module__.encode())
-        h.update(Path(path).read_bytes())
-    return f"roadsurf-vbi {vbi_backends.__version__}, sources {h.hexdigest()}"
-
-
-def _package_roots() -> tuple[Path, ...]:
-    import roadsurf
-    import vbi_backends
-
-    return tuple(Path(m.__file__).resolve().parent for m in (roadsurf, vbi_backends))
-
-
-@functools.lru_cache(maxsize=1)
-def _packages_digest() -> str:
-    """Digest of the files of the two packages (read once per process)."""
-    h = hashlib.blake2b(digest_size=16)
-    for root in _package_roots():
-        for f in sorted(root.rglob("*")):
-            if f.is_file() and "__pycache__" not in f.parts and f.suffix != ".pyc":
-                h.update(f.relative_to(root.parent).as_posix().encode())
-                h.update(f.read_bytes())
-    return h.hexdigest()
-
-
-def task_identity(task_fn: TaskFn) -> str:
-    """A text identity of a task function (``module:qualname`` plus bound options)."""
-    args: tuple[Any, ...] = ()
-    kw: dict[str, Any] = {}
-    fn: Any = task_fn
-    while isinstance(fn, functools.partial):
-        args = fn.args + args
-        kw = {**fn.keywords, **kw}
-        fn = fn.func
-    name = f"{getattr(fn, '__module__', '?')}:{getattr(fn, '__qualname__', repr(fn))}"
-    if args or kw:
-        name += "(" + ", ".join([repr(a) for a in args]
-                                + [f"{k}={v!r}" for k, v in sorted(kw.items())]) + ")"
-    return name
-
-
-# ----------------------------------------------------------------------------
-# Progress bar
-# ----------------------------------------------------------------------------
-
-class Progress:
-    """A one-line progress bar: tasks done / total, failures, rate, ETA.
-
-    Parameters
-    ----------
-    total : int
-        Number of tasks in the grid.
-    done : int
-        Tasks already finished before this run (resumed).
-    stream : file, default sys.stderr
-    enabled : bool, optional
-        Default: only when ``stream`` is a terminal.
-    """
-
-    def __init__(self, total: int, done: int = 0, *, stream: IO[str] | None = None,
-                 enabled: bool | None = None, min_interval: float = 0.2) -> None:
-        self.stream = sys.stderr if stream is None else stream
-        if enabled is None:
-            enabled = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.enabled = enabled
-        self.total, self.start_done, self.done, self.failed = total, done, done, 0
-        self.t0 = time.monotonic()
-        self._last = -1.0
-        self.min_interval = min_interval
-        self.draw(force=True)
-
-    def update(self, ok: bool) -> None:
-        """Count one finished task (``ok=False``: failed) and redraw."""
-        self.done += 1
-        self.failed += 0 if ok else 1
-        self.draw()
-
-    def line(self) -> str:
-        """The text of the bar."""
-        width = 24
-        frac = self.done / self.total if self.total else 1.0
-        fill = round(width * frac)
-        el = time.monotonic() - self.t0
-        ran = self.done - self.start_done
-        rate = ran / el if el > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else float("nan")
-        eta_s = "--:--" if eta != eta else _hms(eta)
-        fail = f", {self.failed} failed" if self.failed else ""
-        return (f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} tasks{fail}"
-                f"  {rate:.2f} task/s  ETA {eta_s}")
-
-    def draw(self, force: bool = False) -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if not force and now - self._last < self.min_interval and self.done < self.total:
-            return
-        self._last = now
-        self.stream.write("\r" + self.line() + "\x1b[K")
-        self.stream.flush()
-
-    def note(self, text: str) -> None:
-        """Write one line of text above the bar (or alone when the bar is off)."""
-        if self.enabled:
-            self.stream.write("\r\x1b[K")
-        self.stream.write(text.rstrip("\n") + "\n")
-        self.stream.flush()
-        self.draw(force=True)
-
-    def close(self) -> None:
-        """Draw the final state and end the line."""
-        if self.enabled:
-            self.draw(force=True)
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-def _hms(s: float) -> str:
-    s = round(s)
-    h, rem = divmod(s, 3600)
-    m, sec = divmod(rem, 60)
-    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m:02d}:{sec:02d}"
-
-
-# ----------------------------------------------------------------------------
-# Runner
-# ----------------------------------------------------------------------------
 
 @dataclass
 class StudyRun:
@@ -411,12 +212,10 @@ class StudyRun:
     elapsed: float = 0.0
     outputs: dict[str, Path] = field(default_factory=dict)
 
-
 #: Memory of the runner per task of the grid, bytes: the task list and its key set
 #: (424 B measured with ``tracemalloc`` on the template's grid) plus the queue of pending
 #: tasks and its cell-ordered copy, which hold as much again.
 RUNNER_BYTES_PER_TASK = 1000
-
 
 def check_grid_size(study: Study, out: str | os.PathLike[str] | None = None) -> None:
     """Refuse a grid too large to run, from its size alone (the tasks are not built).
@@ -461,161 +260,6 @@ def check_grid_size(study: Study, out: str | os.PathLike[str] | None = None) -> 
                          f"are free there: use fewer samples or a smaller grid, or another "
                          f"output folder")
 
-
-def default_workers() -> int:
-    """Number of cores available to this process."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def _numba_threads_started() -> bool:
-    """Whether this process has launched numba's parallel thread pool (not fork-safe)."""
-    try:
-        from numba.np.ufunc import parallel
-    except Exception:  # pragma: no cover - numba internals moved
-        return False
-    return bool(getattr(parallel, "_is_initialized", False))
-
-
-def _start_method(mp_context: str | None) -> str:
-    """The start method of the default pool.
-
-    The platform default (``fork`` on Linux) is kept unless this process has
-    already run a numba ``parallel=True`` kernel (e.g. a 2D road surface was
-    generated before the study): numba's OpenMP thread pool does not survive
-    ``fork``, so the workers would crash; ``forkserver`` is used instead.
-    """
-    if mp_context is not None:
-        return mp_context
-    method = multiprocessing.get_start_method(allow_none=False)
-    if method == "fork" and _numba_threads_started():
-        return "forkserver"
-    return method
-
-
-def _references_main(payload: Any) -> bool:
-    """Whether unpickling ``payload`` in another process needs the ``__main__`` module."""
-    try:
-        data = pickle.dumps(payload)
-    except Exception:
-        return True              # the pool reports the pickling error as a task failure
-    for _op, arg, _pos in pickletools.genops(data):
-        if isinstance(arg, str) and (arg == "__main__" or arg.startswith("__main__ ")):
-            return True
-    return False
-
-
-def _main_has_guard() -> bool:
-    """Whether the main script has an ``if __name__ == "__main__":`` block (True if no
-    script: interactive session, ``python -c``, or an unreadable file)."""
-    path = getattr(sys.modules.get("__main__"), "__file__", None)
-    try:
-        tree = ast.parse(Path(path).read_text(encoding="utf-8")) if path else None
-    except (OSError, SyntaxError, ValueError):
-        return True
-    if tree is None:
-        return True
-    for node in tree.body:
-        t = node.test if isinstance(node, ast.If) else None
-        if (isinstance(t, ast.Compare) and len(t.ops) == 1 and isinstance(t.ops[0], ast.Eq)
-                and {ast.unparse(t.left), ast.unparse(t.comparators[0])}
-                in ({"__name__", "'__main__'"}, {"__name__", '"__main__"'})):
-            return True
-    return False
-
-
-@contextlib.contextmanager
-def _main_hidden(hide: bool) -> Iterator[None]:
-    """Hide the main script from :mod:`multiprocessing` while worker processes start.
-
-    ``spawn`` and ``forkserver`` workers re-run the parent's main script
-    (as ``__mp_main__``) before their first task; a script without the
-    ``if __name__ == "__main__":`` guard would then start a study inside
-    every worker. When nothing sent to the workers refers to ``__main__``
-    (the task function and the study come from importable modules), the
-    workers do not need the script at all: without ``__file__``/``__spec__``
-    on ``__main__`` while a worker is launched, :mod:`multiprocessing` does
-    not ask the worker to import it.
-    """
-    main = sys.modules.get("__main__")
-    if not hide or main is None:
-        yield
-        return
-    saved = {k: vars(main)[k] for k in ("__file__", "__spec__") if k in vars(main)}
-    main.__spec__ = None
-    vars(main).pop("__file__", None)
-    try:
-        yield
-    finally:
-        vars(main).update(saved)
-        if "__spec__" not in saved:
-            vars(main).pop("__spec__", None)
-
-
-@dataclass
-class _Pool:
-    """The default local pool and how its workers are started."""
-
-    workers: int
-    method: str
-    hide_main: bool
-    executor: ProcessPoolExecutor = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.executor = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=multiprocessing.get_context(self.method),
-            initializer=_worker_init)
-
-    def submit(self, *args: Any) -> Future[TaskOutcome]:
-        with _main_hidden(self.hide_main):       # workers may be launched by submit
-            return self.executor.submit(*args)
-
-    def restart(self) -> None:
-        _kill_pool(self.executor)
-        self.__post_init__()
-
-
-def _pool_plan(mp_context: str | None, task_fn: TaskFn, study: Study) -> tuple[str, bool]:
-    """Start method of the default pool and whether to hide ``__main__`` from its workers.
-
-    Raises
-    ------
-    StudyError
-        With ``spawn``/``forkserver`` workers, if the task function (or the
-        study) is defined in a main script that has no ``__main__`` guard.
-    """
-    method = _start_method(mp_context)
-    needs_main = method != "fork" and _references_main((task_fn, study))
-    if needs_main and not _main_has_guard():
-        why = ("this process has started numba's parallel threads (e.g. a 2D road "
-               "surface was generated), which do not survive fork, so " if mp_context is None
-               else "")
-        raise StudyError(
-            f"the task function is defined in the main script, which has no "
-            f"'if __name__ == \"__main__\":' guard: {why}the worker processes start by "
-            f"{method!r} and re-run the main script. Put the run_study call under "
-            "'if __name__ == \"__main__\":', or move the task function to an importable module")
-    return method, method != "fork" and not needs_main
-
-
-def _kill_pool(pool: Executor) -> None:
-    """Cancel pending work and kill the worker processes of an owned pool.
-
-    SIGKILL, not SIGTERM: workers hold nothing to clean up (only the parent
-    writes the store), and no Python handler runs in a worker that was still
-    starting up (one that would print a traceback).
-    """
-    procs = list(getattr(pool, "_processes", {}).values() or [])
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        try:
-            p.kill()
-        except Exception:  # pragma: no cover - already gone
-            pass
-
-
 def prepare_task(study: Study, task_fn: TaskFn | None = None) -> TaskFn:
     """The task function of ``study`` (its ``[task]`` options bound), validated.
 
@@ -638,7 +282,6 @@ def prepare_task(study: Study, task_fn: TaskFn | None = None) -> TaskFn:
     if validate is not None:
         validate(study)
     return task_fn
-
 
 def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLike[str], *,
               executor: Executor | None = None, workers: int | None = None,
@@ -740,7 +383,7 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         batch = CELL_BATCH if cells else 1
     if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise StudyError(f"batch must be an integer >= 1; got {batch!r}")
-    plan = _pool_plan(mp_context, task_fn, study) if executor is None else None
+    plan = pool_plan(mp_context, task_fn, study) if executor is None else None
     t_start = time.perf_counter()
     folder = Path(out)
     tasks = study.tasks()
@@ -755,16 +398,16 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         run.n_skipped = len(tasks) - len(pending)
         if pending:
             bar = Progress(run.n_tasks, run.n_skipped, enabled=progress)
-            log = _FailureLog(bar, failure_stream)
+            log = FailureLog(bar, failure_stream)
             try:
                 if plan is None:
                     assert executor is not None
                     _run_tasks(store, study, task_fn, pending, run, bar, log,
-                               _External(executor), max_in_flight or 4, batch)
+                               ExternalExecutor(executor), max_in_flight or 4, batch)
                 else:
                     n = min(workers or default_workers(), len(pending))
                     _run_tasks(store, study, task_fn, pending, run, bar, log,
-                               _Pool(n, *plan), max_in_flight or 2 * n, batch)
+                               LocalPool(n, *plan), max_in_flight or 2 * n, batch)
             finally:
                 bar.close()
                 log.close()
@@ -779,47 +422,8 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
     run.elapsed = time.perf_counter() - t_start
     return run
 
-
-class _FailureLog:
-    """One line per failed task on a stream (above the progress bar), at most ``limit``."""
-
-    def __init__(self, bar: Progress, stream: IO[str] | None, limit: int = 20) -> None:
-        self.bar, self.stream, self.limit, self.n = bar, stream, limit, 0
-
-    def add(self, outcome: TaskOutcome) -> None:
-        if outcome.status == "ok" or self.stream is None:
-            return
-        self.n += 1
-        if self.n <= self.limit:
-            first = (outcome.error or "").split("\n", 1)[0]
-            line = f"task {outcome.key} failed: {first}"
-            if self.stream is self.bar.stream:
-                self.bar.note(line)
-            else:
-                print(line, file=self.stream, flush=True)
-
-    def close(self) -> None:
-        if self.stream is not None and self.n > self.limit:
-            print(f"... and {self.n - self.limit} more failed task(s) (all in failures.csv; "
-                  "tracebacks in the store)", file=self.stream, flush=True)
-
-
-class _External:
-    """A caller's executor: never restarted, never shut down here."""
-
-    def __init__(self, executor: Executor) -> None:
-        self.executor = executor
-
-    def submit(self, *args: Any) -> Future[TaskOutcome]:
-        return self.executor.submit(*args)
-
-    def restart(self) -> None:
-        raise StudyError("the executor's worker processes died (BrokenProcessPool); "
-                         "finished tasks are saved, rerun to resume")
-
-
 def _run_tasks(store: StudyStore, study: Study, task_fn: TaskFn, pending: deque[Task],
-               run: StudyRun, bar: Progress, log: _FailureLog, pool: _Pool | _External,
+               run: StudyRun, bar: Progress, log: FailureLog, pool: LocalPool | ExternalExecutor,
                window: int, batch: int = 1) -> None:
     """Submit ``pending`` in batches of ``batch`` tasks, at most ``window`` batches in
     flight; commit each outcome as its batch returns.
@@ -915,11 +519,11 @@ def _run_tasks(store: StudyStore, study: Study, task_fn: TaskFn, pending: deque[
                         "the workers cannot run this study (see failures in the store). "
                         "Finished tasks are saved; fix the problem and rerun to resume")
     except BaseException:
-        if isinstance(pool, _Pool):
-            _kill_pool(pool.executor)
+        if isinstance(pool, LocalPool):
+            kill_pool(pool.executor)
         else:
             for fut in inflight:
                 fut.cancel()
         raise
-    if isinstance(pool, _Pool):
+    if isinstance(pool, LocalPool):
         pool.executor.shutdown(wait=True)

@@ -10,7 +10,7 @@ Tables
 ``meta(key, value)``
     ``fingerprint`` (see :attr:`Study.fingerprint`), ``task`` (task function
     identity), ``definition`` (the study as JSON), ``schema``, ``code`` (the identity
-    of the code that computed the results, :func:`vbi_backends.study.runner.code_identity`)
+    of the code that computed the results, :func:`vbi_backends.study.identity.code_identity`)
     and, once a run resumed results of other code, ``code_history`` (every identity).
 ``tasks(key, i_sample, i_speed, i_description, i_backend, sample, speed,
 description, backend, status, error, elapsed, worker, attempts, history)``
@@ -127,7 +127,7 @@ class StudyStore:
         afresh.
     code : str, optional
         Identity of the code that will compute the results
-        (:func:`~vbi_backends.study.runner.code_identity`; the runner passes it). A store
+        (:func:`~vbi_backends.study.identity.code_identity`; the runner passes it). A store
         whose results other code computed (or whose code was not recorded: a store of an
         earlier version) is refused unless ``force`` or ``keep_other_code``: resuming
         would mix results of two codes. ``None`` (reading a store): not checked, not
