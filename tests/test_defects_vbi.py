@@ -312,7 +312,7 @@ def test_flags_and_ranges_in_the_factories():
 
 
 def test_n_modes_above_the_dofs_warns_naming_the_cap():
-    from vbi_backends.backends.modal import ModalBridge
+    from vbi_backends.bridges import ModalBridge
 
     br = small_beam()
     with pytest.warns(UserWarning, match=f"n_modes = 100000 is more than the {br.n_dof} DOFs"):

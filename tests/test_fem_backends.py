@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from vbi_backends.backends import backends, get_backend, simulate
-from vbi_backends.backends.modal import ModalBridge
+from vbi_backends.bridges import ModalBridge
 from vbi_backends.bridges.deck import girder_deck, slab
 from vbi_backends.bridges.frame import FrameSection
 from vbi_backends.bridges.matrices import from_matrices

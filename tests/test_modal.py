@@ -16,7 +16,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from vbi_backends.backends import simulate
-from vbi_backends.backends.modal import ModalBridge
+from vbi_backends.bridges import ModalBridge
 from vbi_backends.bridges.deck import slab
 from vbi_backends.bridges.presets import continuous_slab, girder_bridge
 from vbi_backends.motion import VehiclePass

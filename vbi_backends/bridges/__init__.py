@@ -1,7 +1,8 @@
 """Bridge models: beams, plate/shell decks, girder decks, imported matrices.
 
 Every model is a :class:`~vbi_backends.bridges.base.Bridge` (see its module
-docstring for the contract the backends rely on).
+docstring for the contract the backends rely on); :class:`ModalBridge` is a bridge
+reduced to its lowest modes (the ``modal`` backend's model).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from .beam import BeamBridge, beam
 from .deck import DeckBridge, girder_deck, slab
 from .frame import FrameSection
 from .matrices import MatrixBridge, from_matrices
+from .modal import ModalBridge
 from .opensees import OpenSeesBridge, from_opensees, from_opensees_script
 from .ospgrillage import from_ospgrillage
 from .presets import continuous_slab, girder_bridge
@@ -21,6 +23,7 @@ __all__ = [
     "DeckBridge",
     "FrameSection",
     "MatrixBridge",
+    "ModalBridge",
     "OpenSeesBridge",
     "beam",
     "continuous_slab",
