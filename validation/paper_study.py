@@ -194,9 +194,9 @@ def _paper_metrics(res: Any) -> dict[str, float]:
 def run_in_start(vehicle: Any, speed: float, lane: float, approach: float) -> float:
     """Road coordinate (m) where a truck at ``speed`` starts so that it runs in for its
     own settling time before the deck at ``approach``: ``approach - run_in(speed)``
-    (:func:`vbi_backends.scenario.run_in_approach`), never below 0."""
+    (:func:`vbi_backends.motion.run_in_approach`), never below 0."""
     import vbi_backends as vbi
-    from vbi_backends.scenario import run_in_approach
+    from vbi_backends.motion import run_in_approach
 
     return max(0.0, approach - run_in_approach([vbi.VehiclePass(vehicle, speed, lane)]))
 
