@@ -54,7 +54,7 @@ SPEED, DT, LANE = 20.0, 1e-3, 1.5
 
 
 def deck(mass: str = "consistent"):
-    return slab(50.0, 10.0, 0.85, 3.2e10, 0.2, 2500.0, mesh=(150, 20), mass=mass,
+    return slab(50.0, 10.0, 0.85, E=3.2e10, nu=0.2, density=2500.0, mesh=(150, 20), mass=mass,
                 damping=0.02)
 
 

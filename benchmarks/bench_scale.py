@@ -104,7 +104,7 @@ def bench_steps(nx: int, ny: int, solver: str = "band") -> None:
     from vbi_backends.backends._solver_kernel import band_solve
     from vbi_backends.bridges.deck import slab
 
-    br = slab(20.0, 8.0, 0.8, 3.5e10, 0.2, 2500.0, mesh=(nx, ny), damping=0.02)
+    br = slab(20.0, 8.0, 0.8, E=3.5e10, nu=0.2, density=2500.0, mesh=(nx, ny), damping=0.02)
     veh = vbi.vehicles.h20_44()
     sc = vbi.Scenario(bridge=br, vehicle=veh, speed=20.0, dt=1e-3, approach=veh.length)
     with warnings.catch_warnings():

@@ -28,7 +28,7 @@ VEH = h20_44()
 
 def narrow_slab(nx: int = 40, damping: float = 0.02):
     # beam-like: 20 m x 2.5 m x 0.6 m, nu = 0 so that D W = E t^3 W / 12 = EI exactly
-    return slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(nx, 4), damping=damping)
+    return slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(nx, 4), damping=damping)
 
 
 def harmonic_road(amplitude=0.004, wavelength=3.0, length=60.0):
@@ -238,7 +238,8 @@ def test_imported_matrices_run_like_the_native_deck(tmp_path):
 
 def test_girder_deck_on_coupled_fem_and_modal():
     g = FrameSection.rectangle(0.4, 1.0)
-    br = girder_deck([16.0], 6.0, 3, g, 0.2, 0.6, mesh=(16, 6), damping=0.02)
+    br = girder_deck([16.0], 6.0, n_girders=3, girder=g, deck_thickness=0.2, girder_offset=0.6,
+                     mesh=(16, 6), damping=0.02)
     sc = Scenario(bridge=br, vehicle=VEH, speed=20.0, lane_offset=0.5)
     rf = simulate(sc, backend="coupled-fem")
     rm = simulate(sc, backend="modal", n_modes=40)

@@ -25,7 +25,8 @@ def test_girder_deck_composite_beam():
     # Residual differences come from shear lag / transverse distribution and the
     # deck's plate action, a few 0.1 % at this width/span; bound 2 %.
     L = 30.0
-    br = girder_deck([L], 10.0, 4, GIRDER, 0.2, 0.7, mesh=(30, 8))
+    br = girder_deck([L], 10.0, n_girders=4, girder=GIRDER, deck_thickness=0.2, girder_offset=0.7,
+                     mesh=(30, 8))
     EI, m = br.equivalent_beam_properties()
     f, _ = br.eigen(1)
     assert f[0] == pytest.approx(math.pi / (2 * L**2) * math.sqrt(EI / m), rel=0.02)
@@ -42,8 +43,10 @@ def test_girder_deck_composite_beam():
 
 def test_girder_offset_stiffens():
     # composite action through the rigid offsets: zero offset = non-composite, far softer
-    a = girder_deck([20.0], 8.0, 3, GIRDER, 0.2, 0.0, mesh=(20, 6)).eigen(1)[0][0]
-    b = girder_deck([20.0], 8.0, 3, GIRDER, 0.2, 0.7, mesh=(20, 6)).eigen(1)[0][0]
+    a = girder_deck([20.0], 8.0, n_girders=3, girder=GIRDER, deck_thickness=0.2,
+                    girder_offset=0.0, mesh=(20, 6)).eigen(1)[0][0]
+    b = girder_deck([20.0], 8.0, n_girders=3, girder=GIRDER, deck_thickness=0.2,
+                    girder_offset=0.7, mesh=(20, 6)).eigen(1)[0][0]
     assert b > 1.3 * a
 
 
@@ -189,13 +192,16 @@ def test_from_matrices_bad_input(case, match):
 
 def test_girder_deck_bad_input():
     with pytest.raises(ValueError, match="n_girders"):
-        girder_deck([20.0], 8.0, 0, GIRDER, 0.2, 0.7)
+        girder_deck([20.0], 8.0, n_girders=0, girder=GIRDER, deck_thickness=0.2, girder_offset=0.7)
     with pytest.raises(ValueError, match="ny"):
-        girder_deck([20.0], 8.0, 4, GIRDER, 0.2, 0.7, mesh=(20, 6))
+        girder_deck([20.0], 8.0, n_girders=4, girder=GIRDER, deck_thickness=0.2,
+                    girder_offset=0.7, mesh=(20, 6))
     with pytest.raises(ValueError, match="girder"):
-        girder_deck([20.0], 8.0, 2, "I-beam", 0.2, 0.7)
+        girder_deck([20.0], 8.0, n_girders=2, girder="I-beam", deck_thickness=0.2,
+                    girder_offset=0.7)
     with pytest.raises(ValueError, match="girder_offset"):
-        girder_deck([20.0], 8.0, 2, GIRDER, 0.2, -0.7)
+        girder_deck([20.0], 8.0, n_girders=2, girder=GIRDER, deck_thickness=0.2,
+                    girder_offset=-0.7)
 
 
 def test_girder_bridge_torsion_mode_mesh_converged():
@@ -291,11 +297,13 @@ def _reference_decks():
     g = FrameSection.rectangle(0.4, 1.0, E=3.4e10, density=2500.0)
     return {
         "preset": lambda: girder_bridge(mesh=(6, 8)),
-        "two_span": lambda: girder_deck([12.0, 9.0], 7.2, 3, g, 0.2, 0.6, mesh=(7, 6),
+        "two_span": lambda: girder_deck([12.0, 9.0], 7.2, n_girders=3, girder=g,
+                                        deck_thickness=0.2, girder_offset=0.6, mesh=(7, 6),
                                         bearing_stiffness=2e9, mass="lumped",
                                         rotary_inertia=False, drilling="stabiliser",
                                         diaphragm=FrameSection.rectangle(0.3, 0.8)),
-        "one_girder": lambda: girder_deck([10.0], 3.0, 1, g, 0.25, 0.0, mesh=(5, 2)),
+        "one_girder": lambda: girder_deck([10.0], 3.0, n_girders=1, girder=g, deck_thickness=0.25,
+                                          girder_offset=0.0, mesh=(5, 2)),
         "cslab": lambda: continuous_slab(mesh=(9, 3)),
         "slab_edges": lambda: slab(8.0, 5.0, 0.3, mesh=(6, 4), supports="edges",
                                    bearing_stiffness=1e8),

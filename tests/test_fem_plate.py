@@ -33,7 +33,7 @@ def navier_centre_deflection(P: float = 1.0, nterms: int = 2000, a: float = A, b
 
 
 def navier_plate(mesh, **kw):
-    return slab(A, B, T, E, NU, RHO, mesh=mesh, supports="edges", **kw)
+    return slab(A, B, T, E=E, nu=NU, density=RHO, mesh=mesh, supports="edges", **kw)
 
 
 def centre_deflection(br) -> float:
@@ -87,7 +87,7 @@ def test_no_shear_locking_very_thin():
     # a/t = 2e4: a locking element would be orders of magnitude too stiff;
     # MITC4 keeps the thin-plate accuracy (same 1 % bound as at a/t = 200)
     t = A / 2e4
-    br = slab(A, B, t, E, NU, RHO, mesh=(32, 16), supports="edges")
+    br = slab(A, B, t, E=E, nu=NU, density=RHO, mesh=(32, 16), supports="edges")
     u = br.static(br.point_load(A / 2, 0.0, -1.0))
     w = -float((br.deck_interpolation([A / 2], [0.0]) @ u)[0])
     ref = navier_centre_deflection() * (T / t) ** 3
@@ -175,7 +175,7 @@ def test_narrow_slab_is_a_beam():
     # nu = 0 strip on two line supports: EI = E t^3 W / 12; shear deformation adds
     # P L / (4 k G A) ~ 0.2 % at L/t = 40
     L, W, t = 20.0, 1.0, 0.5
-    br = slab(L, W, t, 3.5e10, 0.0, 2500.0, mesh=(40, 2))
+    br = slab(L, W, t, E=3.5e10, nu=0.0, density=2500.0, mesh=(40, 2))
     EI = 3.5e10 * t**3 * W / 12
     u = br.static(br.point_load(L / 2, 0.0, -1e5))
     w = float((br.deck_interpolation([L / 2], [0.0]) @ u)[0])
@@ -195,7 +195,7 @@ def test_two_span_slab_reaction_free_moment():
     # = -3 P L / 32 (three-moment equation); the one-sided reconstruction is exact for
     # the linear moment on each side of the support (0.1 % left for shear deformation)
     L = 10.0
-    br = slab(2 * L, 1.0, 0.3, 3.5e10, 0.0, 2500.0, spans=[L, L], mesh=(80, 1))
+    br = slab(2 * L, 1.0, 0.3, E=3.5e10, nu=0.0, density=2500.0, spans=[L, L], mesh=(80, 1))
     u = br.static(br.point_load(L / 2, 0.0, -1.0))
     m_support = float((br.moment_interpolation([L]) @ u)[0])
     assert m_support == pytest.approx(-3 * L / 32, rel=5e-3)

@@ -41,7 +41,7 @@ def test_ramp_kinematics_vs_closed_form():
 
 
 def test_front_x_and_duration_with_a_profile():
-    veh = vbi.vehicles.moving_force([1e5, 1e5], [0.0, -4.0])
+    veh = vbi.vehicles.moving_force([1e5, 1e5], axle_x=[0.0, -4.0])
     prof = SpeedProfile.ramp(10.0, 20.0, duration=2.0)
     sc = vbi.Scenario(bridge=beam(), passes=[vbi.VehiclePass(veh, profile=prof)],
                       bumps=[vbi.Bump(x=8.0, height=0.01, length=0.5)])
@@ -151,8 +151,8 @@ def test_stopping_on_the_deck_ends_when_at_rest():
 # ---- several vehicles ----------------------------------------------------------------
 def test_several_moving_forces_superpose_exactly():
     br = beam(20.0)
-    lorry = vbi.vehicles.moving_force([6e4, 1.2e5], [0.0, -5.0])
-    car = vbi.vehicles.moving_force([8e3, 8e3], [0.0, -2.5])
+    lorry = vbi.vehicles.moving_force([6e4, 1.2e5], axle_x=[0.0, -5.0])
+    car = vbi.vehicles.moving_force([8e3, 8e3], axle_x=[0.0, -2.5])
     approach = 10.0
     passes = [
         vbi.VehiclePass(lorry, 15.0, start=0.0),                       # +x

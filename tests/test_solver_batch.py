@@ -60,7 +60,7 @@ def _assert_close(a, b):
     ("coupled-fem", {"alpha": -0.1}),   # HHT: the alpha terms of the block right-hand side
     ("planar", {}), ("vertical", {})])  # the deck's equivalent beam, one per batch
 def test_batch_equals_one_at_a_time(backend, opts):
-    br = slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(20, 4), damping=0.02)
+    br = slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(20, 4), damping=0.02)
     scs = _scenarios(br, [0.002, 0.02, 0.006], bumps=[Bump(x=15.0, height=0.03,
                                                            length=0.3)])
     be = get_backend(backend)(**opts)
@@ -92,14 +92,14 @@ def test_batch_influence_blocks_equal_whole_run():
 
 
 def test_batch_refuses_a_different_cell():
-    br = slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(20, 4), damping=0.02)
+    br = slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(20, 4), damping=0.02)
     a, b = _scenarios(br, [0.002, 0.004])
     c = Scenario(bridge=br, vehicle=h20_44(), speed=25.0, road=_road(2, 0.002),
                  approach=10.0, dt=1e-3)
     be = get_backend("coupled-fem")()
     with pytest.raises(ValueError, match=r"scenarios\[1\] differs .* duration"):
         be.simulate_batch([a, c])
-    other = slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(20, 4), damping=0.02)
+    other = slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(20, 4), damping=0.02)
     d = Scenario(bridge=other, vehicle=h20_44(), speed=20.0, road=_road(3, 0.002),
                  approach=10.0, dt=1e-3)
     with pytest.raises(ValueError, match=r"scenarios\[2\] differs .* bridge"):

@@ -24,7 +24,7 @@ def test_factor_estimate_is_the_band_size():
 
 
 def test_deck_too_large_refused_before_factorising(monkeypatch):
-    br = slab(20.0, 8.0, 0.8, 3.5e10, 0.2, 2500.0, mesh=(30, 12), damping=0.02)
+    br = slab(20.0, 8.0, 0.8, E=3.5e10, nu=0.2, density=2500.0, mesh=(30, 12), damping=0.02)
     sc = Scenario(bridge=br, vehicle=moving_force(1e5), speed=20.0, dt=1e-3, approach=1.0)
     monkeypatch.setenv("VBI_MEMORY_LIMIT", "512K")  # > the crossing, < the factor
 

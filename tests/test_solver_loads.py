@@ -24,7 +24,7 @@ def _slab():
     # first mode ~2.6 Hz (w ~ 16 rad/s); 20 % Rayleigh damping (modes 1, 2; more above):
     # the ramp's residual vibration (<= 2 / (w t_ramp) ~ 6 % of the static response)
     # decays by exp(-0.2 w 3.9 s) ~ 4e-6 when it is checked (t = 5.9 s)
-    return slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(20, 4), damping=0.2)
+    return slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(20, 4), damping=0.2)
 
 
 def _nodal_load(br, x: float, y: float, value: float) -> np.ndarray:

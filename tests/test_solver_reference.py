@@ -84,7 +84,7 @@ def _reference(sc: Scenario, res) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.mark.slow   # ~900 dense steps of the monolithic reference: 10-35 s
 def test_coupled_solver_matches_monolithic_newmark():
-    br = slab(12.0, 2.0, 0.4, 3.5e10, 0.0, 2500.0, mesh=(12, 2), damping=0.02)
+    br = slab(12.0, 2.0, 0.4, E=3.5e10, nu=0.0, density=2500.0, mesh=(12, 2), damping=0.02)
     x = np.arange(0.0, 40.0, 0.01)
     road = types.SimpleNamespace(x=x, z=0.002 * (1 - np.cos(2 * math.pi * x / 2.3)))
     veh = quarter_car(ms=2500.0, mu=300.0, ks=2.5e5, cs=8e3, kt=1.5e6, ct=2e3)

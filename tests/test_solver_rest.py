@@ -51,7 +51,7 @@ def _assert_identical(full, fast):
 
 
 def _slab():
-    return slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(20, 4), damping=0.02)
+    return slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(20, 4), damping=0.02)
 
 
 @pytest.mark.parametrize("alpha", [0.0, -0.1])

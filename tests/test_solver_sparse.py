@@ -91,7 +91,7 @@ def test_sparse_factor_of_an_indefinite_matrix_is_refused():
 def _crossings(n: int = 2) -> list[vbi.Scenario]:
     """The H20-44 over a slab on rough two-track roads, with a bump that makes the
     wheels lift off (exercises the active set), ``n`` roads (one cell)."""
-    br = slab(12.0, 6.0, 0.5, 3.5e10, 0.2, 2500.0, mesh=(16, 8), damping=0.02)
+    br = slab(12.0, 6.0, 0.5, E=3.5e10, nu=0.2, density=2500.0, mesh=(16, 8), damping=0.02)
     veh = vbi.vehicles.h20_44()
     out = []
     for seed in range(n):
@@ -158,7 +158,7 @@ def test_unknown_solver_names_the_option(bad):
 
 @pytest.mark.parametrize("kind", SPARSE)
 def test_sparse_factor_refused_before_factorising(monkeypatch, kind):
-    br = slab(20.0, 8.0, 0.8, 3.5e10, 0.2, 2500.0, mesh=(40, 16), damping=0.02)
+    br = slab(20.0, 8.0, 0.8, E=3.5e10, nu=0.2, density=2500.0, mesh=(40, 16), damping=0.02)
     sc = vbi.Scenario(bridge=br, vehicle=vbi.vehicles.moving_force(1e5), speed=20.0,
                       dt=1e-3, approach=1.0)
     # 2,023 DOF, RCM half-bandwidth 99: estimate 24 * 2023 * 100 bytes = 4.6 MiB

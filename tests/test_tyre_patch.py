@@ -192,7 +192,8 @@ def test_bump_under_a_patch_is_its_exact_moving_average():
 
 # ---- envelopment / patch end to end ---------------------------------------------------
 def narrow_deck():
-    return vbi.bridges.slab(20.0, 2.5, 0.6, 3.5e10, 0.0, 2500.0, mesh=(16, 4), damping=0.02)
+    return vbi.bridges.slab(20.0, 2.5, 0.6, E=3.5e10, nu=0.0, density=2500.0, mesh=(16, 4),
+                            damping=0.02)
 
 
 def harmonic_road(x0: float, amplitude: float = 0.003, wavelength: float = 1.5):

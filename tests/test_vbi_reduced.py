@@ -98,7 +98,7 @@ def sprung_reference():
 @pytest.mark.parametrize("backend", ["planar", "vertical"])
 def test_sprung_mass_vs_modal_solve_ivp(beam50, sprung_reference, backend):
     mv, kv, v, g = SPRUNG["mv"], SPRUNG["kv"], SPRUNG["v"], SPRUNG["g"]
-    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.sprung_mass(mv, kv), speed=v,
+    sc = vbi.Scenario(bridge=beam50, vehicle=vbi.vehicles.sprung_mass(m=mv, k=kv), speed=v,
                       gravity=g)
     res = vbi.simulate(sc, backend)
     on = res.t <= L / v
@@ -372,7 +372,7 @@ def test_influence_cache_does_not_change_results(beam50):
 # ---- run-in (default approach) and the excitation time step (issue 13, items 5 and 6) ----
 def test_decay_rates_and_settling_time_of_a_sprung_mass():
     m, k, c = 5750.0, 1.595e6, 2.0e4
-    veh = vbi.vehicles.sprung_mass(m, k, c)
+    veh = vbi.vehicles.sprung_mass(m=m, k=k, c=c)
     # underdamped single DOF: lambda = -c/(2m) +- i omega_d, so sigma = c / (2 m) exactly
     np.testing.assert_allclose(veh.decay_rates(), [c / (2 * m)] * 2, rtol=1e-10)
     assert veh.settling_time(0.01) == pytest.approx(math.log(100.0) * 2 * m / c, rel=1e-10)
@@ -381,7 +381,7 @@ def test_decay_rates_and_settling_time_of_a_sprung_mass():
 
 
 def test_default_approach_rule(beam50):
-    veh = vbi.vehicles.sprung_mass(5750.0, 1.595e6, 2.0e4)
+    veh = vbi.vehicles.sprung_mass(m=5750.0, k=1.595e6, c=2.0e4)
     road = SimpleNamespace(x=np.arange(0.0, 400.0, 0.05), z=np.zeros(8000))
     smooth = vbi.Scenario(bridge=beam50, vehicle=veh, speed=20.0)
     assert smooth.approach == pytest.approx(veh.length)   # static start = stationary
@@ -457,7 +457,7 @@ def test_bump_peak_force_converges_with_the_default_time_step():
 def test_default_approach_follows_a_replaced_speed(beam50):
     import dataclasses
 
-    veh = vbi.vehicles.sprung_mass(5750.0, 1.595e6, 2.0e4)
+    veh = vbi.vehicles.sprung_mass(m=5750.0, k=1.595e6, c=2.0e4)
     road = SimpleNamespace(x=np.arange(0.0, 400.0, 0.05), z=np.zeros(8000))
     sc = vbi.Scenario(bridge=beam50, vehicle=veh, speed=10.0, road=road)
     fast = dataclasses.replace(sc, speed=30.0)

@@ -119,7 +119,7 @@ def test_quarter_car_and_sprung_mass_closed_form():
     assert sm.eigenfrequencies()[0] == pytest.approx(math.sqrt(1.595e6 / 5750) / (2 * math.pi))
     assert sm.planar().n_dof == 1 and sm.vertical().n_dof == 1
     ms, mu, ks, kt = 250.0, 37.5, 15825.0, 163250.0
-    qc = vehicles.quarter_car(ms, mu, ks, 0.0, kt)
+    qc = vehicles.quarter_car(ms=ms, mu=mu, ks=ks, cs=0.0, kt=kt)
     # 2-DOF characteristic equation: ms mu w^4 - (ks mu + (ks + kt) ms) w^2 + ks kt = 0
     aa, bb, cc = ms * mu, -(ks * mu + (ks + kt) * ms), ks * kt
     w2 = np.sort(np.roots([aa, bb, cc]).real)

@@ -384,7 +384,7 @@ def yang_yau(ctx: Context) -> Outcome:
             label=f"reference, DAF {daf_ref[20]:.4f}")
     ran = 0
     for i, name in enumerate(_backend_names(be)):
-        sc = scm.Scenario(bridge=br, vehicle=veh.sprung_mass(m, k), speed=v)
+        sc = scm.Scenario(bridge=br, vehicle=veh.sprung_mass(m=m, k=k), speed=v)
         r = be.simulate(sc, backend=name, **EXACT_CONTACT.get(name, {}))
         ran += 1
         daf = float(-r.displacement[:, 0].min() / static)

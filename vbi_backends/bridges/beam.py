@@ -209,7 +209,7 @@ def _support_list(supports: Any, ns: int) -> list[Any]:
     return sup
 
 
-def beam(spans: float | Sequence[float] = (25.0,), EI: float | Sequence[float] = 4.865e10,
+def beam(spans: float | Sequence[float] = (25.0,), *, EI: float | Sequence[float] = 4.865e10,
          mass_per_length: float | Sequence[float] = 18358.0, n_elements: int = 50,
          supports: str | Sequence[Any] = "pinned",
          damping: float | tuple[float, float] | dict[str, Any] = 0.0,

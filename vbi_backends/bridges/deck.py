@@ -485,7 +485,7 @@ def _apply_damping(br: DeckBridge, damping: float, damping_modes: tuple[int, int
 
 
 # ---------------------------------------------------------------------------------------------
-def slab(length: float, width: float, thickness: float, E: float = 3.5e10, nu: float = 0.2,
+def slab(length: float, width: float, thickness: float, *, E: float = 3.5e10, nu: float = 0.2,
          density: float = 2500.0, spans: Sequence[float] | None = None,
          mesh: tuple[int, int] = (20, 4), supports: str = "lines",
          bearing_stiffness: float | None = None, mass: str = "consistent",
@@ -599,9 +599,10 @@ def slab(length: float, width: float, thickness: float, E: float = 3.5e10, nu: f
 
 
 # ---------------------------------------------------------------------------------------------
-def girder_deck(spans: Sequence[float], width: float, n_girders: int, girder: FrameSection,
-                deck_thickness: float, girder_offset: float, E: float = 3.5e10,
-                nu: float = 0.2, density: float = 2500.0, mesh: tuple[int, int] = (24, 8),
+def girder_deck(spans: Sequence[float], width: float, *, n_girders: int,
+                girder: FrameSection, deck_thickness: float, girder_offset: float,
+                E: float = 3.5e10, nu: float = 0.2, density: float = 2500.0,
+                mesh: tuple[int, int] = (24, 8),
                 diaphragm: FrameSection | None = None, bearing_stiffness: float | None = None,
                 mass: str = "consistent", damping: float = 0.0,
                 damping_modes: tuple[int, int] = (1, 2), name: str | None = None,

@@ -316,7 +316,7 @@ def from_opensees(deck: Callable | Iterable[int] | range, *, ops: Any = None,
     return br
 
 
-def from_opensees_script(script: str, deck: str | list[int] | None = None,
+def from_opensees_script(script: str, *, deck: str | list[int] | None = None,
                          deck_tags: list[int] | None = None, deck_z: float | None = None,
                          damping: float | None = None, responses: dict[str, str] | None = None,
                          check: bool = True, name: str | None = None,

@@ -31,7 +31,7 @@ AASHTO_TYPE_IV = FrameSection(area=789 * IN**2, Iy=260730 * IN**4, Iz=24800 * IN
 AASHTO_TYPE_IV_YB = 24.73 * IN
 
 
-def girder_bridge(mesh: tuple[int, int] = (40, 16), mass: str = "consistent",
+def girder_bridge(*, mesh: tuple[int, int] = (40, 16), mass: str = "consistent",
                   damping: float = 0.02, bearing_offset: float | None = None) -> DeckBridge:
     """Simply supported 25 m girder bridge (see the module docstring).
 
@@ -68,7 +68,7 @@ def girder_bridge(mesh: tuple[int, int] = (40, 16), mass: str = "consistent",
                        name="preset: simply supported 25 m, 4 AASHTO IV girders, 9.6 m deck")
 
 
-def continuous_slab(mesh: tuple[int, int] = (50, 10), mass: str = "consistent",
+def continuous_slab(*, mesh: tuple[int, int] = (50, 10), mass: str = "consistent",
                     damping: float = 0.02) -> DeckBridge:
     """Three-span continuous slab bridge 15 + 20 + 15 m (see the module docstring).
 

@@ -267,7 +267,7 @@ def from_dict(data: Mapping[str, Any], source: str = "vehicle", *,
     return build(spec)
 
 
-def load(name_or_path: str | Path, dual_tyres: bool = False) -> Vehicle:
+def load(name_or_path: str | Path, *, dual_tyres: bool = False) -> Vehicle:
     """Load a vehicle: a name from :func:`available` or a path to a TOML file
     (``dual_tyres``: see :func:`from_dict`).
 
@@ -302,7 +302,7 @@ def load(name_or_path: str | Path, dual_tyres: bool = False) -> Vehicle:
     return from_dict(tomllib.loads(text.decode()), f"{key}.toml", dual_tyres=dual_tyres)
 
 
-def h20_44(dual_tyres: bool = False) -> Vehicle:
+def h20_44(*, dual_tyres: bool = False) -> Vehicle:
     """The AASHTO H20-44 truck of the seed paper (Table 1): 3D, 7 DOF, 4 wheels.
 
     DOFs: ``body.bounce``, ``body.pitch``, ``body.roll``, ``front_axle.bounce``,
@@ -326,7 +326,7 @@ def h20_44(dual_tyres: bool = False) -> Vehicle:
     return load("h20_44", dual_tyres=dual_tyres)
 
 
-def hs20_44(rear_spacing: float = 4.27, dual_tyres: bool = False) -> Vehicle:
+def hs20_44(rear_spacing: float = 4.27, *, dual_tyres: bool = False) -> Vehicle:
     """The AASHTO HS20-44 tractor-semitrailer (8/32/32 kip), 3D, 10 DOF, 6 wheels.
 
     Tractor body (bounce, pitch, roll) and semitrailer body (pitch; its bounce and
@@ -356,7 +356,7 @@ def hs20_44(rear_spacing: float = 4.27, dual_tyres: bool = False) -> Vehicle:
     return build(new)
 
 
-def moving_force(P: float | Sequence[float], axle_x: float | Sequence[float] = 0.0
+def moving_force(P: float | Sequence[float], *, axle_x: float | Sequence[float] = 0.0
                  ) -> Vehicle:
     """Moving constant vertical force(s): a vehicle with no DOFs.
 
@@ -380,7 +380,7 @@ def moving_force(P: float | Sequence[float], axle_x: float | Sequence[float] = 0
     return build(spec)
 
 
-def sprung_mass(m: float = 5750.0, k: float = 1.595e6, c: float = 0.0) -> Vehicle:
+def sprung_mass(*, m: float = 5750.0, k: float = 1.595e6, c: float = 0.0) -> Vehicle:
     """A single mass ``m`` (kg) on one spring ``k`` (N/m) and dashpot ``c`` (N s/m) that
     is the tyre (unilateral contact). DOF ``body.bounce``. Defaults: the Yang & Yau (1997)
     benchmark (5750 kg, 1595 kN/m, undamped); point contact (no tyre patch: the
@@ -396,7 +396,7 @@ def sprung_mass(m: float = 5750.0, k: float = 1.595e6, c: float = 0.0) -> Vehicl
     return build(spec)
 
 
-def quarter_car(ms: float = 250.0, mu: float = 37.5, ks: float = 15825.0, cs: float = 1500.0,
+def quarter_car(*, ms: float = 250.0, mu: float = 37.5, ks: float = 15825.0, cs: float = 1500.0,
                 kt: float = 163250.0, ct: float = 0.0, patch_length: float = 0.25) -> Vehicle:
     """Quarter car: sprung mass ``ms`` on suspension ``(ks, cs)`` over an unsprung mass
     ``mu`` on a tyre ``(kt, ct)`` (kg, N/m, N s/m). DOFs ``body.bounce``, ``axle.bounce``.
@@ -419,7 +419,7 @@ def quarter_car(ms: float = 250.0, mu: float = 37.5, ks: float = 15825.0, cs: fl
     return build(spec)
 
 
-def half_car(body_mass: float = 17000.0, pitch_inertia: float = 9.0e4,
+def half_car(*, body_mass: float = 17000.0, pitch_inertia: float = 9.0e4,
              axle_spacing: float = 4.27, body_x: float = -3.4863294117647055,
              front_axle_mass: float = 600.0, rear_axle_mass: float = 1000.0,
              ks_front: float = 2.32e5, ks_rear: float = 7.46e5,
