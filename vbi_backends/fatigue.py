@@ -10,52 +10,14 @@ The chain is ``moment history -> stress history -> rainflow cycles -> damage``::
     ds_e = curve.equivalent_range(d)               # damage-equivalent range at 2e6 cycles
 
 Stress ranges are in Pa everywhere (detail categories are named in MPa, as in the
-code, and converted on construction).
+code, and converted on construction). :func:`rainflow` is ASTM E1049-85 5.4.4 three-point
+counting through the optional PyPI package ``rainflow`` (extra ``fatigue``);
+:class:`SNCurve` is a piecewise power law continuous at its knees with an optional cut-off
+(:func:`eurocode_curve`: EN 1993-1-9 Figure 7.1, :func:`eurocode_shear_curve`: Figure 7.2);
+:func:`damage_equivalent_daf` is ``(D_dyn / D_static)^(1/m)``, the simulated counterpart of
+``phi_fat`` of EN 1991-2 Annex B (:func:`vbi_backends.codes.eurocode_phi_fat`).
 
-Rainflow counting
------------------
-ASTM E1049-85 (reapproved 2017), section 5.4.4, three-point rainflow counting:
-the history is reduced to its turning points; the residue left after the last
-point is counted as half cycles. Implemented by the PyPI package ``rainflow``
-(>= 3.2), an optional dependency: ``pip install roadsurf-vbi[fatigue]``.
-
-S-N curves
-----------
-:class:`SNCurve` is a piecewise power law ``N(dS) = N_ref (dS_ref / dS)^m_k``
-continuous at its knees, with an optional cut-off range below which a cycle
-does no damage. EN 1993-1-9:2005, 7.1 and Figure 7.1 (direct stress ranges)
-define, for a detail category ``dS_C`` (the range at ``N_C = 2e6`` cycles)::
-
-    dS^3 N = dS_C^3 2e6                  for N <= 5e6     (7.1 a)
-    dS_D = (2/5)^(1/3) dS_C = 0.737 dS_C   constant-amplitude fatigue limit at 5e6
-    dS^5 N = dS_D^5 5e6                  for 5e6 <= N <= 1e8
-    dS_L = (5/100)^(1/5) dS_D = 0.549 dS_D cut-off limit at 1e8 (no damage below)
-
-with the partial factor ``gamma_Mf`` dividing the resistance (``dS_C / gamma_Mf``,
-EN 1993-1-9 Table 3.1: 1.0 to 1.35). This is the curve to use for variable
-amplitude (bridge traffic) spectra, where cycles below ``dS_D`` still damage.
-Shear stress ranges (7.1, Figure 7.2, :func:`eurocode_shear_curve`): a single slope
-``dtau^5 N = dtau_C^5 2e6`` to the cut-off ``dtau_L = (2/100)^(1/5) dtau_C = 0.457
-dtau_C`` at 1e8 cycles. User curves: :meth:`SNCurve.single_slope` and
-:meth:`SNCurve.double_slope`.
-
-Damage and equivalent range
----------------------------
-Palmgren-Miner: ``D = sum_i n_i / N(dS_i)``. The damage-equivalent constant
-amplitude range at ``n_ref`` cycles (EN 1993-1-9 Annex A; ``dS_E,2`` for
-``n_ref = 2e6``) is the range ``dS_E`` with ``n_ref / N(dS_E) = D``, i.e.
-``dS_E = N^-1(n_ref / D)`` on the same curve. For a single slope ``m`` this is
-the classical ``dS_E = (sum_i n_i dS_i^m / n_ref)^(1/m)``
-(:func:`equivalent_range`, which takes ``m`` and no curve).
-
-Dynamic effect on fatigue
--------------------------
-:func:`damage_equivalent_daf` is the ratio of the single-slope equivalent ranges
-of the dynamic and the quasi-static history, ``(D_dyn / D_static)^(1/m)``: the
-factor by which the static stress ranges would have to be scaled to do the
-dynamic damage. It is the simulated counterpart of the damage-equivalent impact
-factor ``phi_fat`` of EN 1991-2 Annex B (:func:`vbi_backends.codes.eurocode_phi_fat`),
-whereas :meth:`Result.daf` compares peaks only.
+The formulas, the code clauses and the verification: docs/outputs.md, section "Fatigue".
 """
 
 from __future__ import annotations
@@ -224,7 +186,8 @@ def rainflow(series: np.ndarray) -> Cycles:
 # ---- S-N curves ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SNCurve:
-    """Piecewise power-law S-N curve (see the module docstring).
+    """Piecewise power-law S-N curve ``N(dS) = N_ref (dS_ref / dS)^m_k``, continuous at its
+    knees, with an optional cut-off range below which a cycle does no damage.
 
     Attributes
     ----------

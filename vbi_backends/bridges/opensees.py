@@ -1,55 +1,27 @@
 """Bring your own OpenSees bridge: :func:`from_opensees` reads a live ``openseespy`` model.
 
-What is read
-------------
 The model the user's script has built in the ``openseespy`` domain (3D, ``-ndm 3 -ndf 6``,
-``z`` vertical and positive up, vehicles travelling in ``+x``):
+``z`` vertical and positive up, vehicles travelling in ``+x``) becomes an
+:class:`OpenSeesBridge`: nodes, nodal masses, the elements of :data:`SUPPORTED_ELEMENTS`
+(any other type is refused with its tag and type), ``fix`` supports (eliminated; they give
+support reactions), ``rigidLink`` / ``equalDOF`` constraints and element Rayleigh damping
+(``modalDamping`` and ``damping`` objects are not visible from Python: pass ``damping=``).
 
-* nodes (tags, coordinates, nodal masses from ``ops.mass``);
-* elements of the types in :data:`SUPPORTED_ELEMENTS` (shells, elastic beams, zero-length
-  springs and links, trusses); any other type is refused with its tag and type;
-* single-point constraints (``fix``): the fixed DOFs are eliminated and give support
-  reactions; zero-length springs to fixed nodes are ordinary elements (elastic bearings);
-* multi-point constraints: ``rigidLink('beam')`` (a constraint of all six DOFs between two
-  distinct points, rigid-body kinematics), ``rigidLink('bar')`` and ``equalDOF`` (equal
-  DOFs; for coincident nodes rigid and equal are the same);
-* damping: element Rayleigh damping (``ops.rayleigh(alphaM, betaK, betaKinit, betaKcomm)``
-  or ``setElementRayleighDampingFactors``) read element by element, and ``alphaM`` on the
-  nodal masses (the nodes' factor is the one the elements carry: one domain-wide
-  ``rayleigh``). ``modalDamping`` and ``damping`` objects are NOT visible through the
-  Python interface: pass ``damping=`` (a ratio: Rayleigh on the first two modes) instead.
+openseespy exports the assembled system only densely, so the element matrices are PROBED:
+the nodes are coloured so that no element has two nodes of one colour, a unit displacement
+(velocity, acceleration) is set on one DOF of all nodes of a colour, and
+``eleDynamicalForce`` of every element around them returns one column of its ``K`` (``C``,
+``M``); ``3 x 6 x n_colours`` probes in all, assembled sparse (no dense ``n x n`` array).
+The same probes read the elements' responses (``localForce``, ``force``, shell
+``stresses``), so element forces are exact linear maps of the DOF vector
+(:meth:`OpenSeesBridge.element_force_rows`). The matrices are the LINEAR tangent at zero
+displacement (a nonlinear material or a ``PDelta`` / ``Corotational`` transformation gives
+its initial tangent, without warning; ``dispBeamColumn`` / ``forceBeamColumn`` are refused).
+``check=True`` (default) compares the imported ``K`` with one static solution of OpenSees.
+``deck`` selects the deck-surface nodes (a predicate ``(tag, x, y, z) -> bool``, node tags
+or a ``range``); wheel loads are consistent nodal loads on their vertical DOFs.
 
-How (no dense ``n x n`` matrix anywhere)
-----------------------------------------
-openseespy 3.7 exports the assembled system only densely (``printA`` with a ``FullGeneral``
-system; the sparse ``printA -sparse -ret`` of OpenSees PR #1630 is not in the 3.7.1 wheels).
-The element matrices are therefore PROBED: the nodes are coloured so that no element has two
-nodes of one colour; for every colour and local DOF a unit displacement (velocity,
-acceleration) is set on all nodes of that colour with ``setNodeDisp`` (``setNodeVel``,
-``setNodeAccel``) and every element touching them returns one column of its stiffness
-(damping, mass) matrix through ``eleDynamicalForce`` (``K u + C v + M a`` of the element).
-Cost: ``3 x 6 x n_colours`` probes, each reading the elements around the probed nodes
-(``~ 3 x 6 x nodes-per-element`` element calls per element in all). The same probes read
-the elements' output responses (``localForce`` of beams, ``force`` of zero-length elements,
-``stresses`` of shells on request), so that element forces of a displacement history are
-exact linear maps of the DOF vector (:meth:`OpenSeesBridge.element_force_rows`).
-
-The matrices are LINEAR: the probes read every element's tangent at zero displacement, so
-a nonlinear material or a ``PDelta``/``Corotational`` transformation gives its initial
-(linear) tangent, without warning; nonlinear elements such as ``dispBeamColumn`` /
-``forceBeamColumn`` are refused by type.
-``check=True`` (default) solves one static load case in OpenSees (``SparseSYM``) and
-checks the imported ``K`` against it (``K u_OpenSees = f``): a model whose constraints or
-elements were misread fails with the size of the residual.
-
-Deck surface
-------------
-``deck`` selects the deck-surface nodes: a callable ``(tag, x, y, z) -> bool``, a collection
-of node tags, or a ``range`` of tags. The surface is the shell elements all of whose nodes
-are deck nodes (bilinear quadrilaterals, linear triangles: the shells' own ``w`` field), or,
-with no such shell (grillages of beams), the Delaunay triangulation of the deck nodes in
-plan, or a line of nodes (a beam). Wheel loads are consistent nodal loads on the vertical
-DOFs of those nodes; a restrained deck node passes its share straight to its support.
+What is read and refused, the deck surface, signs and the verification: docs/imports.md.
 """
 
 from __future__ import annotations
@@ -263,8 +235,8 @@ def from_opensees(deck: Callable | Iterable[int] | range, *, ops: Any = None,
         zero-length ``force``, trusses ``axialForce`` (:data:`SUPPORTED_ELEMENTS`); add e.g.
         ``{"ShellMITC4": "stresses"}`` for shell resultants.
     check : bool
-        Solve one static case in OpenSees and compare with the imported ``K`` (module
-        docstring). It replaces the domain's analysis objects (``wipeAnalysis``).
+        Solve one static case in OpenSees and compare with the imported ``K``
+        (docs/imports.md). It replaces the domain's analysis objects (``wipeAnalysis``).
     name, source : str
     vertical : {"z", "y"}
         The model's vertical axis (positive up): ``"z"`` (plan ``x, y``) or ``"y"``, as

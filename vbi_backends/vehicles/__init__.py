@@ -4,7 +4,7 @@
   tyres ``kt, ct``, wheel positions, static loads, ``planar()``/``vertical()``
   reductions, ``eigenfrequencies()``) and its data :class:`VehicleSpec`
   (bodies, springs, wheels).
-* :mod:`.library`: ``h20_44()``, ``moving_force(P)``, ``sprung_mass(m, k, c)``,
+* :mod:`.library`: ``h20_44()``, ``moving_force(P)``, ``sprung_mass(m=, k=, c=)``,
   ``quarter_car(...)``, ``half_car(...)``, ``hs20_44(rear_spacing)``,
   ``load(name_or_toml)`` (also ``tractor_3s2``, ``hl93_truck``, ``hl93_tandem``), shipped
   as TOML data in ``vbi_backends/vehicles/data``.

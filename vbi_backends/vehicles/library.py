@@ -1,58 +1,17 @@
 """Standard vehicles, stored as TOML data in ``vbi_backends/vehicles/data``.
 
-TOML vehicle format (one file per vehicle)::
+A vehicle file lists rigid ``[[body]]`` tables (name, mass, ``x``, optional pitch and roll
+inertias), suspension ``[[spring]]`` tables between two bodies, tyres in ``[[wheel]]`` tables
+(``kt``, ``ct``, optional contact patch and dual tyres), fifth wheels in ``[[hitch]]`` and
+walking-beam tandems / tridems in ``[[axle_group]]``; a moving-force load model has no
+``[[body]]`` and gives a ``force`` (N) per wheel. :func:`load` reads a library name or a
+file, :func:`from_dict` a parsed table; a key error names the file and the key
+(``ValueError``). The factories (:func:`h20_44`, :func:`half_car`, :func:`quarter_car`,
+:func:`sprung_mass`, :func:`moving_force`, ...) take their parameters by keyword.
 
-    name = "H20-44"
-    description = "..."
-    [[body]]            # rigid body: name, mass (kg), x (m, CoM, from the front axle,
-    name = "body"       # positive forward), optional pitch_inertia / roll_inertia (kg m^2)
-    mass = 17000.0
-    x = -3.486
-    pitch_inertia = 9.0e4
-    [[spring]]          # suspension: body a (above) to body b (below) at (x, y),
-    a = "body"          # k (N/m), c (N s/m); y may be a list (one spring per entry)
-    b = "front_axle"
-    x = 0.0
-    y = [0.915, -0.915]
-    k = 1.16e5
-    c = 2.5e4
-    [[wheel]]           # tyre under body at (x, y): kt (N/m), ct (N s/m); y may be a list
-    body = "front_axle"
-    x = 0.0
-    y = [0.915, -0.915]
-    kt = 7.85e5
-    ct = 100.0
-    patch_length = 0.254  # optional tyre contact patch, m (default 0: point contact)
-    patch_width = 0.254
-    # optional dual tyres (used when loaded with dual_tyres=True): the wheel becomes two
-    # tyres at y -+ spacing/2, each with half of kt and ct and its own patch width
-    dual = { spacing = 0.3048, patch_width = 0.2032 }
-    [[hitch]]           # fifth wheel: point (x, 0) of towed body b rides on towing body a
-    a = "tractor"       # (vertical force, free relative pitch); roll = true: roll-rigid
-    b = "trailer"       # fifth wheel (b.roll = a.roll), false: b rolls freely
-    x = -5.9
-    roll = true
-    [[axle_group]]      # walking-beam tandem/tridem: a rigid beam body `name` (mass,
-    name = "drive"      # pitch_inertia, roll_inertia if the axles roll) pivots at x on
-    body = "tractor"    # suspension springs (k, c at each y) under `body`; each axle of
-    axles = ["d1", "d2"] # `axles` is pinned to the beam at its own x and rolls with it
-    x = -6.15           # (default: mean axle x)
-    y = [0.9, -0.9]
-    k = 1.0e6
-    c = 2.0e4
-    mass = 300.0
-    pitch_inertia = 150.0
-    roll_inertia = 120.0
-
-Load sharing of an axle group (walking beam): the beam is rigid and free to pitch
-about its pivot, so its static load splits between the axles by the lever rule
-(equal halves for a tandem pivoted midway, whatever the tyres); a tridem on one
-rigid beam shares by the tyre stiffnesses (equal thirds for equal tyres and a
-symmetric group). The group rolls as one unit (axle roll relative to the beam is
-neglected). Moving-force vehicles (load models) have no ``[[body]]``: each
-``[[wheel]]`` gives ``x``, ``y`` and ``force`` (N, per entry of ``y``).
-
-A key error names the file and the key (``ValueError``).
+The file format (every key, with units), the load sharing of axle groups and the library's
+vehicles with their data sources: docs/vbi.md, sections "Vehicles" and "TOML vehicle
+format".
 """
 
 from __future__ import annotations
@@ -177,7 +136,7 @@ def _hitch(h: Mapping[str, Any], where: str) -> HitchSpec:
 def _axle_group(grp: Mapping[str, Any], bodies: Sequence[BodySpec], where: str
                 ) -> tuple[BodySpec, list[SpringSpec], list[HitchSpec]]:
     """Expand a walking-beam ``[[axle_group]]`` into its beam body, the beam's
-    suspension springs and the pins of its axles (module docstring)."""
+    suspension springs and the pins of its axles (docs/vbi.md, "Axle groups")."""
     allowed = {"name", "body", "axles", "x", "y", "k", "c", "mass", "pitch_inertia",
                "roll_inertia"}
     unknown = set(grp) - allowed
@@ -209,7 +168,7 @@ def _axle_group(grp: Mapping[str, Any], bodies: Sequence[BodySpec], where: str
 
 def from_dict(data: Mapping[str, Any], source: str = "vehicle", *,
               dual_tyres: bool = False) -> Vehicle:
-    """Build a vehicle from a dict in the TOML format of the module docstring.
+    """Build a vehicle from a dict in the TOML vehicle format (docs/vbi.md).
 
     Parameters
     ----------

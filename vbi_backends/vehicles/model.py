@@ -1,64 +1,29 @@
 """Linear multibody vehicle models: rigid bodies, spring-dashpots and tyres.
 
-A vehicle is described by a :class:`VehicleSpec` (the data: bodies,
-spring-dashpot connections, wheels) and assembled into a :class:`Vehicle`
-(the matrices the backends integrate).
+A vehicle is described by a :class:`VehicleSpec` (the data: bodies, spring-dashpot
+connections, wheels, hitches) and assembled into a :class:`Vehicle` (the matrices the
+backends integrate).
 
-Coordinates and signs (vehicle frame, fixed to the vehicle)
------------------------------------------------------------
-* ``x`` (m): longitudinal, positive FORWARD, measured from the FRONT axle
-  (front axle at ``x = 0``, rear axles at negative ``x``).
-* ``y`` (m): lateral, positive to the LEFT (the project's convention).
-* Vertical displacements positive UPWARDS.
+Vehicle frame: ``x`` (m) positive FORWARD from the FRONT axle (rear axles at negative
+``x``), ``y`` (m) positive to the LEFT, vertical displacements positive UP. A rigid body
+has a reference point ``(x_b, 0)`` (its centre of mass) and up to three DOFs, ``bounce``
+(m), ``pitch`` (rad, nose-up) when it has a ``pitch_inertia`` and ``roll`` (rad, left side
+up) when it has a ``roll_inertia``; a body point ``(x, y)`` moves
+``u = bounce + (x - x_b) pitch + y roll``.
 
-Each rigid body has a reference point ``(x_b, 0)`` (its centre of mass) and up
-to three DOFs: ``bounce`` (m, up), ``pitch`` (rad, positive nose-up, so a point
-ahead of the reference point moves up) and ``roll`` (rad, positive left side
-up). The vertical displacement of a body point ``(x, y)`` is::
+``M`` holds masses and inertias, ``K`` and ``C`` the SUSPENSION only (tyres are separate:
+their contact is unilateral), ``W`` (shape ``(n_wheels, n_dof)``) maps the DOFs to the
+wheels' hub displacements. DOFs are measured from the static equilibrium on a flat rigid
+road: ``M q'' + C q' + K q = W.T @ (P - P0)`` with the tyre forces
+``P = max(0, P0 + kt d + ct d')`` and the static wheel loads ``P0``
+(:meth:`Vehicle.static_wheel_loads`). A vehicle with no DOFs is a set of moving constant
+forces. A :class:`HitchSpec` (fifth wheel, and the pins of a walking-beam axle group) is
+eliminated inside the vehicle: ``q_full = T q`` (:attr:`Vehicle.constraint_map`), so the
+backends see ``M = T' M_full T``, ``K``, ``C``, ``W`` likewise.
 
-    u = bounce + (x - x_b) * pitch + y * roll
-
-(only the DOFs the body has; a body without a pitch inertia has no pitch DOF
-and is rigid in pitch). A body gets a pitch DOF when ``pitch_inertia`` is
-given and a roll DOF when ``roll_inertia`` is given.
-
-Matrices and the increment formulation
---------------------------------------
-``M`` is diagonal (mass, pitch and roll inertias about the centre of mass).
-``K`` and ``C`` contain the SUSPENSION (body-to-body) springs and dashpots
-only; tyres are separate because their contact is unilateral. ``W`` (shape
-``(n_wheels, n_dof)``) maps the DOFs to the vertical displacement of each
-wheel's tyre base (hub). DOFs are measured from the STATIC EQUILIBRIUM on a
-flat rigid road under gravity, so the equations of motion read::
-
-    M q'' + C q' + K q = W.T @ (P - P0)
-
-with ``P`` the (compressive, >= 0) tyre contact forces and ``P0`` the static
-wheel loads (:meth:`Vehicle.static_wheel_loads`). In contact a tyre gives::
-
-    P = P0 + kt * (r + w - W q) + ct * d/dt (r + w - W q),   P >= 0
-
-(``r`` road elevation, ``w`` deck displacement under the wheel); when that
-expression would be tensile the wheel is lifted and ``P = 0``.
-
-A vehicle with no DOFs is a set of moving constant forces (``P = P0`` always).
-
-Hitches (fifth wheels) and reduced coordinates
-----------------------------------------------
-A :class:`HitchSpec` joins point ``(x, 0)`` of a towed body ``b`` (a semitrailer)
-to the same point of the towing body ``a`` (the tractor): the two points move
-together VERTICALLY (the joint transmits a vertical force) while the bodies pitch
-independently (no moment about the lateral axis). Roll coupling (``roll=True``,
-the default): the fifth wheel is taken as rigid in roll, so ``b.roll = a.roll``
-(a fifth-wheel plate transmits a roll moment; its roll compliance is neglected);
-``roll=False`` lets the towed body roll freely about the longitudinal line through
-the hitch point. The constraint is ELIMINATED inside the vehicle (reduced
-coordinates): ``q_full = T q`` where the towed body's bounce (and roll) are
-dependent, so the backends see an ordinary vehicle with ``M = T' M_full T``
-(no longer diagonal), ``K = T' K_full T``, ``C = T' C_full T``, ``W = W_full T``
-and gravity load ``T' m_full g``. The same pin joins the axles of a walking-beam
-axle group to their beam (:mod:`.library`, ``[[axle_group]]``). DOF names are
-those of the independent coordinates; :attr:`Vehicle.constraint_map` is ``T``.
+Coordinates, the increment formulation, hitches and axle groups in full: docs/vbi.md,
+sections "Coordinates and signs", "Vehicles" and "Articulated vehicles, axle groups and
+the code vehicles".
 """
 
 from __future__ import annotations
