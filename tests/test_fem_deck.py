@@ -273,14 +273,14 @@ def test_girder_deck_matches_opensees_with_its_drilling_formulation():
     except (ImportError, RuntimeError) as exc:
         pytest.skip(f"openseespy cannot be imported here: {exc}")
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from validation.cases_fem import _opensees_girder_frequencies
+    from validation.cases_fem import opensees_girder_frequencies
 
     br = girder_deck(spans=[25.0], width=9.6, n_girders=4, girder=AASHTO_TYPE_IV,
                      deck_thickness=0.22, girder_offset=0.853, E=3.0e10, mesh=(40, 16),
                      mass="lumped", drilling="hughes-brezzi-2x2", rotary_inertia=False,
                      diaphragm=FrameSection.rectangle(0.3, 1.2, E=3.0e10, density=2500.0))
     ours = br.eigen(6)[0]
-    theirs = _opensees_girder_frequencies(br)
+    theirs = opensees_girder_frequencies(br)
     assert np.max(np.abs(ours / theirs - 1)) < 0.01
 
 

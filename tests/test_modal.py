@@ -224,10 +224,10 @@ def test_static_correction_needs_a_supported_bridge():
 
 
 def test_validation_references_continuous_beam():
-    # the validation's own multi-span reference (validation/_reference.py) against closed
+    # the validation's own multi-span reference (validation/references.py) against closed
     # forms: single span = sin modes and Fryba's series; three equal spans = the known
     # beta L = pi, 3.5564, 4.2975 (tabulated to 4 decimals)
-    from validation._reference import (
+    from validation.references import (
         BeamData,
         continuous_beam_modes,
         fryba_moving_force,

@@ -1,5 +1,5 @@
-"""The independent truck references of validation/_reference_truck.py (issue 13) and small,
-fast versions of the cases of validation/cases_refs.py.
+"""The independent truck references of validation/references_truck.py and small, fast
+versions of the cases of validation/cases_refs.py.
 
 The references are checked against closed forms or a second independent code; the backends
 are checked against the references on short runs."""
@@ -17,7 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-R = pytest.importorskip("validation._reference_truck")
+R = pytest.importorskip("validation.references_truck")
 vbi = pytest.importorskip("vbi_backends")
 rs = pytest.importorskip("roadsurf")
 
@@ -47,10 +47,10 @@ def test_lever_rule_vertical_truck_matches_the_vertical_reduction():
 
 def test_coupled_reference_agrees_with_the_chain_reference():
     """The truck reference (any linear truck, numba right-hand side) against the older
-    chain-vehicle reference of validation/_reference.py on a quarter truck crossing the
+    chain-vehicle reference of validation/references.py on a quarter truck crossing the
     beam: two independent integrations of the same equations (both DOP853, rtol 1e-9 and
     1e-10: agreement to ~1e-7 of the peak, bound 1e-5)."""
-    from validation._reference import BeamData, modal_reference
+    from validation.references import BeamData, modal_reference
 
     ms, mu, ks, cs, kt, ct = 4000.0, 500.0, 4.0e5, 1.0e4, 1.6e6, 300.0
     truck = R.TruckModel(("body.bounce", "axle.bounce"), np.diag([ms, mu]),
@@ -198,7 +198,7 @@ def test_planar_backend_matches_the_pitch_plane_reference_on_an_iso_road():
     25 m beam vs the own modal reference; the error of the default step is within 2 x its
     Richardson estimate + the reference's truncation (5 vs 8 modes) + 1e-5 (the
     reference at rtol 1e-8 is accurate to ~1e-7 of the peak)."""
-    from validation.cases_refs import BEAM_EI, BEAM_L, BEAM_M, _axle_forces, _beam_deck
+    from validation.cases_refs import BEAM_EI, BEAM_L, BEAM_M, axle_forces, beam_deck
 
     v, ap = 30.0, 5.0
     br = vbi.bridges.beam(spans=[BEAM_L], EI=BEAM_EI, mass_per_length=BEAM_M, n_elements=50,
@@ -212,7 +212,7 @@ def test_planar_backend_matches_the_pitch_plane_reference_on_an_iso_road():
     import dataclasses
 
     r2 = vbi.simulate(dataclasses.replace(sc, dt=dt0 / 2), backend="planar")
-    refs = {nm: R.coupled_reference(_beam_deck(nm), truck, v, ap, float(r1.t[-1]), prof.x,
+    refs = {nm: R.coupled_reference(beam_deck(nm), truck, v, ap, float(r1.t[-1]), prof.x,
                                     [prof.z] * 4, rtol=1e-8) for nm in (5, 8)}
     u = refs[8].deflection(r1.t, BEAM_L / 2)
     scale = np.max(np.abs(u))
@@ -223,7 +223,7 @@ def test_planar_backend_matches_the_pitch_plane_reference_on_an_iso_road():
     P = refs[8].contact_force(r1.t[::8])
     Pa = np.stack([P[:, :2].sum(axis=1), P[:, 2:].sum(axis=1)], axis=1)
     P0 = np.array([2 * 18246.6, 2 * 72986.4])
-    eP = np.max(np.abs(_axle_forces(r1)[::8] - Pa)) / np.max(np.abs(Pa - P0))
+    eP = np.max(np.abs(axle_forces(r1)[::8] - Pa)) / np.max(np.abs(Pa - P0))
     assert eP < 1e-3
 
 
@@ -231,9 +231,32 @@ def test_planar_backend_matches_the_pitch_plane_reference_on_an_iso_road():
 @pytest.mark.parametrize("cid", ["ref-planar-iso-beam", "ref-navier-plate",
                                  "ref-rigid-road-spectral"])
 def test_reference_cases_pass_in_quick_mode(tmp_path, cid):
-    from validation import _harness as H
     from validation import cases_refs  # noqa: F401 (registers the cases)
+    from validation import harness as H
 
     c = next(c for c in H.CASES if c.id == cid)
     res = H.run_case(c, H.Context(quick=True, figures=tmp_path))
     assert res.status == "pass", (res.reason, res.outcome and res.outcome.tables)
+
+
+def test_tests_import_only_public_names_of_validation():
+    """Tests use the public reference modules (validation/references*.py, harness.py), never
+    an underscore module or name of validation/."""
+    import ast
+
+    bad = []
+    for path in sorted(Path(__file__).parent.glob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("validation"):
+                names = [*node.module.split("."), *(a.name for a in node.names)]
+            elif isinstance(node, ast.Import):
+                names = [p for a in node.names if a.name.startswith("validation")
+                         for p in a.name.split(".")]
+            elif (isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "importorskip"
+                  and node.args and isinstance(node.args[0], ast.Constant)
+                  and str(node.args[0].value).startswith("validation")):
+                names = str(node.args[0].value).split(".")
+            else:
+                continue
+            bad += [f"{path.name}:{node.lineno} {n}" for n in names if n.startswith("_")]
+    assert not bad, bad

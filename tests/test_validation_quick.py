@@ -10,7 +10,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-H = pytest.importorskip("validation._harness")
+H = pytest.importorskip("validation.harness")
 
 
 def test_not_run_is_reported_never_faked(tmp_path):
@@ -61,7 +61,7 @@ def test_modal_reference_matches_fryba():
     moving force (its weight), so the modal solution must reproduce Fryba's series."""
     import numpy as np
 
-    from validation._reference import BeamData, fryba_moving_force, modal_reference
+    from validation.references import BeamData, fryba_moving_force, modal_reference
 
     bm = BeamData(25.0, 4.865e10, 18358.0)
     v, P = 20.0, 1.0e4

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from ._harness import Context, NotRun, Outcome, case, md_table, require
 from ._stats import band_average, welch_segments
 from .cases_roads import _bessel_k, _reference_coherence
+from .harness import Context, NotRun, Outcome, case, md_table, require
 
 
 @case("coherence-semi-analytical", "Coherence of parallel tracks",

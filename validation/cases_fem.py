@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._harness import Context, NotRun, Outcome, case, md_table, require
+from .harness import Context, NotRun, Outcome, case, md_table, require
 
 # Navier plate used by the plate cases: 10 m x 5 m x 0.1 m concrete, all edges simply supported
 A, B, H, E, NU, RHO = 10.0, 5.0, 0.1, 3.0e10, 0.2, 2500.0
@@ -315,7 +315,7 @@ def build_opensees_girder(ops, br, element: str = "ShellMITC4") -> None:
             ops.fix(1 + j * nxn + i, 1 if si == 0 else 0, 1 if gi == centre else 0, 1, 0, 0, 0)
 
 
-def _opensees_girder_frequencies(br, k: int = 6, element: str = "ShellMITC4") -> np.ndarray:
+def opensees_girder_frequencies(br, k: int = 6, element: str = "ShellMITC4") -> np.ndarray:
     """The first ``k`` frequencies (Hz) of :func:`build_opensees_girder`'s model."""
     try:
         import openseespy.opensees as ops
@@ -361,9 +361,9 @@ def opensees_girder(ctx: Context) -> Outcome:
     rows, fa, fb = [], {}, {}
     for mesh in meshes:
         b2 = ours(mesh, "hughes-brezzi-2x2")
-        fa[mesh] = (b2.eigen(6)[0], _opensees_girder_frequencies(b2, element="ShellMITC4"))
+        fa[mesh] = (b2.eigen(6)[0], opensees_girder_frequencies(b2, element="ShellMITC4"))
         b1 = ours(mesh, "hughes-brezzi")
-        fb[mesh] = (b1.eigen(6)[0], _opensees_girder_frequencies(b1, element="ShellDKGQ"))
+        fb[mesh] = (b1.eigen(6)[0], opensees_girder_frequencies(b1, element="ShellDKGQ"))
     da = {m: np.abs(o / t - 1) for m, (o, t) in fa.items()}
     db = {m: np.abs(o / t - 1) for m, (o, t) in fb.items()}
     coarse, fine = meshes

@@ -1,8 +1,8 @@
-"""Independent references for the truck on real roads (issue 13): pitch-plane H20-44 on an
-ISO road over a beam, the 3D truck on a Navier plate, the stationary rigid-road response by
+"""Independent references for the truck on real roads: pitch-plane H20-44 on an ISO road
+over a beam, the 3D truck on a Navier plate, the stationary rigid-road response by
 the frequency-domain method.
 
-Every reference is computed in :mod:`validation._reference_truck` from the physical data
+Every reference is computed in :mod:`validation.references_truck` from the physical data
 (the vehicle's TOML data, beam and plate properties), never through the backends.
 """
 
@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from ._harness import Context, NotRun, Outcome, case, md_table, require
-from ._reference_truck import (
+from .harness import Context, NotRun, Outcome, case, md_table, require
+from .references_truck import (
     bessel_coherence,
     coupled_reference,
     harmonic_road,
@@ -52,7 +52,7 @@ def vertical_truck(planar):
     suspension loads), each share a sprung mass on its axle's suspension (the rule
     ``Vehicle.vertical`` documents), as a TruckModel with DOFs (share_f, share_r, axle_f,
     axle_r)."""
-    from ._reference_truck import TruckModel
+    from .references_truck import TruckModel
 
     ib, ip = planar.index("body.bounce"), planar.index("body.pitch")
     iff, ir = planar.index("front_axle.bounce"), planar.index("rear_axle.bounce")
@@ -86,7 +86,7 @@ def _axle_sum(P: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.stack([P[:, x == xa].sum(axis=1) for xa in xs], axis=1)
 
 
-def _beam_deck(n_modes: int):
+def beam_deck(n_modes: int):
     deck = sine_beam(BEAM_L, BEAM_EI, BEAM_M, n_modes)
     return deck.with_damping(rayleigh_ratios(deck.omega, BEAM_ZETA))
 
@@ -99,7 +99,7 @@ def _quasi_static(truck, v: float, ap: float, t: np.ndarray) -> np.ndarray:
                 for i, x0 in enumerate((x_front, 0.0)))
 
 
-def _axle_forces(r) -> np.ndarray:
+def axle_forces(r) -> np.ndarray:
     """A Result's contact forces summed per axle (front first)."""
     return _axle_sum(r.contact_force, r.wheel_x[0] - r.wheel_x[0].max())
 
@@ -110,7 +110,7 @@ def _beam_errors(r, ref, truck, v: float, ap: float) -> tuple[float, float, floa
     eu = float(np.max(np.abs(r.displacement[:, 0] - u)) / np.max(np.abs(u)))
     P0 = _axle_sum(truck.static_loads()[None, :], truck.x)[0]
     Pr = _axle_sum(ref.contact_force(r.t[::4]), truck.x)
-    eP = float(np.max(np.abs(_axle_forces(r)[::4] - Pr)) / np.max(np.abs(Pr - P0)))
+    eP = float(np.max(np.abs(axle_forces(r)[::4] - Pr)) / np.max(np.abs(Pr - P0)))
     daf = float(np.max(-r.displacement[:, 0]) / np.max(-_quasi_static(truck, v, ap, r.t)))
     return eu, eP, daf
 
@@ -125,7 +125,7 @@ def _self_differences(res: dict, scale_u: float, P0: np.ndarray) -> tuple[list, 
             raise RuntimeError("the dt and dt/2 runs have no common time grid")
         du.append(float(np.max(np.abs(ra.displacement[:n, 0] - rb.displacement[::2][:n, 0]))
                         / scale_u))
-        Pa, Pb = _axle_forces(ra)[:n], _axle_forces(rb)[::2][:n]
+        Pa, Pb = axle_forces(ra)[:n], axle_forces(rb)[::2][:n]
         dP.append(float(np.max(np.abs(Pa - Pb)) / np.max(np.abs(Pa - P0))))
     return du, dP
 
@@ -143,7 +143,7 @@ def _planar_speed(ctx: Context, v: float, br, prof, axs) -> tuple[list, list, st
                                        approach=ap, dt=dt0 / k), backend="planar")
            for k in (1, 2, 4)}
     t_end = float(res[1].t[-1])
-    refs = {nm: coupled_reference(_beam_deck(nm), truck, v, ap, t_end, prof.x,
+    refs = {nm: coupled_reference(beam_deck(nm), truck, v, ap, t_end, prof.x,
                                   [prof.z] * truck.kt.size) for nm in n_modes}
     ref = refs[n_modes[-1]]
     tt = np.linspace(0.0, t_end, 4001)
@@ -190,7 +190,7 @@ def _planar_speed(ctx: Context, v: float, br, prof, axs) -> tuple[list, list, st
         # coupled-fem: the 3D truck on one profile has no roll, the pitch-plane reference
         # applies; vertical: its own lever-rule quarter cars
         tm = ref if model is None else coupled_reference(
-            _beam_deck(n_modes[0]), model, v, ap, float(r.t[-1]), prof.x,
+            beam_deck(n_modes[0]), model, v, ap, float(r.t[-1]), prof.x,
             [prof.z] * model.kt.size)
         e = _beam_errors(r, tm, model or truck, v, ap)
         te = (2.5 * tol_u, 2.5 * tol_P)
@@ -213,7 +213,7 @@ def _plot_planar(axs, v, res, tt, u_ref, u_qs, P_ref, dts, errs, diffs) -> None:
                 label=f"planar, v = {v:g} m/s")
     axs[0].plot(tt, 1e3 * u_ref, "k--", lw=0.8, label="reference")
     axs[0].plot(tt, 1e3 * u_qs, "k:", lw=0.8, label="quasi-static")
-    Pb = _axle_forces(res[1])
+    Pb = axle_forces(res[1])
     for i, lab in enumerate(("front", "rear")):
         axs[1].plot(t, Pb[:, i] / 1e3, lw=2, alpha=0.6, label=f"planar {lab} axle")
         axs[1].plot(t, P_ref[:, i] / 1e3, "k--", lw=0.6)
@@ -238,7 +238,7 @@ def _plot_planar(axs, v, res, tt, u_ref, u_qs, P_ref, dts, errs, diffs) -> None:
       "`vertical` and `coupled-fem` on the same realised profile",
       "own modal beam (sine modes, the same Rayleigh ratios per mode) coupled to the "
       "pitch-plane truck built from the H20-44 data, DOP853 rtol 1e-9 "
-      "(validation/_reference_truck.py); vertical: the lever-rule quarter cars from the "
+      "(validation/references_truck.py); vertical: the lever-rule quarter cars from the "
       "same data")
 def planar_iso_beam(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
@@ -392,7 +392,7 @@ def _statistical_rigid(ctx: Context, truck, psd, v: float) -> tuple[list, float,
       "tracks through the truck, ensemble vs the spectral integral",
       "own FRF H(w) = (K - w^2 M + i w C)^-1 W^T (kt + i w ct) from the H20-44 data, the 2x2 "
       "road spectral matrix Gd [1, x K1(x); x K1(x), 1] with the axle time delays "
-      "(validation/_reference_truck.py); (b) own state-space time integration "
+      "(validation/references_truck.py); (b) own state-space time integration "
       "(scipy.signal.lsim)")
 def rigid_road_spectral(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
@@ -573,7 +573,7 @@ def _plate_case_rows(ctx: Context, kind: str, meshes, freq_err, ax) -> tuple[lis
       "own Navier double-sine modal series (closed-form modes and frequencies, 60 modes "
       "quick, 120 full, "
       "the same Rayleigh ratios) coupled to the 3D truck built from the H20-44 data, DOP853 "
-      "rtol 1e-9 (validation/_reference_truck.py)")
+      "rtol 1e-9 (validation/references_truck.py)")
 def navier_plate_case(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from ._harness import Context, Outcome, case, md_table
 from ._stats import band_average, coherence_std, welch_segments
+from .harness import Context, Outcome, case, md_table
 
 CLASSES = "ABCDEFGH"
 

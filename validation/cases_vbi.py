@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from ._harness import Context, NotRun, Outcome, case, md_table, require
-from ._reference import (
+from .harness import Context, NotRun, Outcome, case, md_table, require
+from .references import (
     BeamData,
     continuous_beam_modes,
     fryba_moving_force,
@@ -92,7 +92,7 @@ def moving_force(ctx: Context) -> Outcome:
       "Yang & Yau sprung mass (5750 kg, 1595 kN/m) at 27.78 m/s on the 25 m beam: midspan "
       "deflection, mass displacement and acceleration, contact force",
       "independent modal solution (20 analytic modes, DOP853 rtol 1e-10, "
-      "validation/_reference.py)")
+      "validation/references.py)")
 def sprung_mass(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 
@@ -172,7 +172,7 @@ def sprung_mass(ctx: Context) -> Outcome:
 @case("liftoff-bump", "Vehicle-bridge interaction", "Wheel lift-off over a bump on the deck",
       "quarter truck (4000 + 500 kg, ks 400 kN/m, kt 1.6 MN/m) at 20 m/s over a 60 mm x 0.6 m "
       "cosine bump at midspan: contact force history, airborne interval, midspan deflection",
-      "independent modal solution with unilateral Kelvin-Voigt contact (validation/_reference.py)")
+      "independent modal solution with unilateral Kelvin-Voigt contact (validation/references.py)")
 def liftoff(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 
@@ -354,7 +354,7 @@ def _backend_names(be) -> list[str]:
       "30.02 rad/s, 50 elements): midspan-deflection DAF of the reference against the "
       "published 1.0912, and of every backend against the reference",
       "own modal solution (20 analytic modes, solve_ivp DOP853 rtol 1e-10, "
-      "validation/_reference.py), 40 modes for the truncation estimate")
+      "validation/references.py), 40 modes for the truncation estimate")
 def yang_yau(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 
@@ -431,7 +431,7 @@ HENCHI_EI, HENCHI_M, HENCHI_P = 4.865e10, 18358.0, 1.0e5
       "backend",
       "own modal solution: analytic continuous-beam modes (roots of the span-condition "
       "determinant, 40 modes) and Duhamel integrals by cumulative Simpson quadrature "
-      "(validation/_reference.py)")
+      "(validation/references.py)")
 def henchi_multispan(ctx: Context) -> Outcome:
     import matplotlib.pyplot as plt
 

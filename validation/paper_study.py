@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from ._harness import NotRun, fmt, md_table, require
+from .harness import NotRun, fmt, md_table, require
 
 #: The closed-form coherence models of the ``fit`` descriptions: the default (bessel, within
 #: 0.0012 of the isotropic coherence) and a cruder one (exp-power, within 0.011).

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ._harness import md_table
+from .harness import md_table
 
 
 def best(fn: Callable[[], Any], repeat: int = 3) -> float:

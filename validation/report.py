@@ -1,6 +1,6 @@
 """Write ``REPORT.md`` from the measured case results, the study and the performance table.
 
-Every number in the report comes from the run (an :class:`~validation._harness.Outcome`,
+Every number in the report comes from the run (an :class:`~validation.harness.Outcome`,
 the study store, or a timing); the fixed text only explains what was measured.
 """
 
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ._harness import CaseResult, fmt, md_table
+from .harness import CaseResult, fmt, md_table
 
 STATUS = {"pass": "PASS", "fail": "**FAIL**", "not run": "not run", "error": "**ERROR**"}
 #: Equivalence margins of surface vs isotropic (conclusion 3): DAF, and bounce/roll RMS

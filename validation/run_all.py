@@ -28,7 +28,6 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from validation import _harness as H
 from validation import (  # noqa: F401
     cases_coherence,
     cases_driveby,
@@ -37,6 +36,7 @@ from validation import (  # noqa: F401
     cases_roads,
     cases_vbi,
 )
+from validation import harness as H
 from validation import report as R
 from vbi_backends.study.runner import default_workers
 
@@ -134,7 +134,7 @@ def _run_cases(cases: list[H.Case], ctx: H.Context, jobs: int) -> list[H.CaseRes
 
 
 def _case_by_id(case_id: str, ctx: H.Context) -> H.CaseResult:
-    """:func:`validation._harness.run_case` of the registered case ``case_id`` (a worker
+    """:func:`validation.harness.run_case` of the registered case ``case_id`` (a worker
     process: the case modules are imported with this module)."""
     return H.run_case(next(c for c in H.CASES if c.id == case_id), ctx)
 
