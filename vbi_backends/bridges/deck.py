@@ -669,9 +669,10 @@ def girder_deck(spans: Sequence[float], width: float, *, n_girders: int,
     DeckBridge
         ``dofs_per_node = 6``.
     """
-    spans_t, nx, ny = _check_girder_inputs(spans, width, n_girders, girder, deck_thickness,
-                                           girder_offset, E, nu, density, mesh, mass,
-                                           drilling)
+    spans_t, nx, ny = _check_girder_inputs(
+        spans, width, n_girders=n_girders, girder=girder, deck_thickness=deck_thickness,
+        girder_offset=girder_offset, E=E, nu=nu, density=density, mesh=mesh, mass=mass,
+        drilling=drilling)
     if bearing_offset is not None:
         check_positive("bearing_offset", bearing_offset, allow_zero=True)
     width, t = float(width), float(deck_thickness)
@@ -702,8 +703,8 @@ def girder_deck(spans: Sequence[float], width: float, *, n_girders: int,
                                                              bearing_stiffness, depth)
     centres = 0.5 * (xg[:-1] + xg[1:])
     db0 = _plane_stress(E, nu)[0] * t**3 / 12
-    mom, gmom = _girder_moment_rows(xy, quads, db0, free_index, y_gird, nodes, gi, girder,
-                                    off, Kf.shape[0], tie)
+    mom, gmom = _girder_moment_rows(xy, quads, db0, free_index, y_gird=y_gird, nodes=nodes,
+                                    gi=gi, girder=girder, off=off, n_free=Kf.shape[0], tie=tie)
     ei, mpl = _composite_beam(E, t, width, density, girder, n_girders, e)
     br = DeckBridge(M=Mf, K=Kf, C=sp.csr_matrix(Kf.shape), x_start=0.0, x_end=float(sum(spans_t)),
                     y_min=-width / 2, y_max=width / 2,
@@ -728,7 +729,7 @@ def girder_deck(spans: Sequence[float], width: float, *, n_girders: int,
 
 # ---------------------------------------------------------------------------------------------
 # girder_deck stages
-def _check_girder_inputs(spans, width, n_girders, girder, deck_thickness, girder_offset, E,
+def _check_girder_inputs(spans, width, *, n_girders, girder, deck_thickness, girder_offset, E,
                          nu, density, mesh, mass, drilling) -> tuple[tuple[float, ...], int, int]:
     """Validate :func:`girder_deck`'s inputs; returns the spans and the mesh ``(nx, ny)``."""
     spans_t = _check_spans(spans)
@@ -863,7 +864,7 @@ def _plate_moment_entries(xy: np.ndarray, db0: float, free_index: np.ndarray,
 
 
 def _girder_moment_rows(xy: np.ndarray, quads: np.ndarray, db0: float, free_index: np.ndarray,
-                        y_gird: np.ndarray, nodes: np.ndarray, gi: np.ndarray,
+                        *, y_gird: np.ndarray, nodes: np.ndarray, gi: np.ndarray,
                         girder: FrameSection, off: np.ndarray, n_free: int,
                         tie: sp.csr_matrix | None = None
                         ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
