@@ -77,7 +77,8 @@ def test_metric_names_with_points():
     assert st.metric_names == ("daf_deflection", "daf_deflection@6.25m", "dlc")
     # every metric but the body rotations, which are asked for by name
     assert make().metric_names == DEFAULT_QUANTITIES
-    assert set(METRICS) - set(DEFAULT_QUANTITIES) == {"body_roll_acc_rms", "body_pitch_acc_rms"}
+    assert set(METRICS) - set(DEFAULT_QUANTITIES) == {"body_roll_acc_rms", "body_pitch_acc_rms",
+                                                      "element_moment"}
 
 
 @pytest.mark.parametrize(("changes", "match"), [

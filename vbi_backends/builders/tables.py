@@ -68,6 +68,9 @@ METRICS: dict[str, tuple[str, bool, str]] = {
                           "the deck (NaN for a model without roll: planar, vertical)"),
     "body_pitch_acc_rms": ("rad/s^2", False, "RMS pitch acceleration of the vehicle body on "
                            "the deck (NaN for a model without pitch: vertical)"),
+    "element_moment": ("N m", False, "largest absolute end bending moment of each beam "
+                       "element of [outputs] elements (imported bridges), over the crossing "
+                       "(vbi_backends.section_forces.element_moment_peak)"),
 }
 
 #: Bridge factories by file ``type`` (functions of :mod:`vbi_backends.bridges`).

@@ -17,6 +17,13 @@ acceleration RMS) on stdout.
 examples:
   vbi run scenario.toml --backend planar -o result.npz --plot result.png
   vbi run --example h20_bump -o result.npz
+  vbi run deck.toml -o result.npz --forces forces.npz --elements 101,102
+
+--forces writes the section forces (docs/imports.md): an imported OpenSees /
+ospgrillage bridge's element forces (--elements, default every element with
+recorded forces) and support reactions, or a girder deck's girder moments at
+--section (default the first midspan); the summary gains their peaks. It needs
+the coupled-fem backend (the DOF history is then kept) or modal.
 """
 
 
@@ -30,6 +37,15 @@ def register(parser: argparse.ArgumentParser) -> None:
                         help="result file; must end in .npz (the Result format)")
     parser.add_argument("--plot", default=None,
                         help="figure file; the suffix picks the format (.png, .pdf, .svg, ...)")
+    parser.add_argument("--forces", default=None,
+                        help="section-force file (.npz): element forces and reactions of an "
+                             "imported bridge, girder moments of a girder deck")
+    parser.add_argument("--elements", default=None,
+                        help="with --forces: comma-separated element tags of an imported "
+                             "bridge (default: every element with recorded forces)")
+    parser.add_argument("--section", type=float, default=None,
+                        help="with --forces on a girder deck: section x of the girder "
+                             "moments, m (default: the first midspan)")
 
 
 #: Suffix of the ``-o`` result file (:meth:`vbi_backends.Result.to_npz`).
@@ -66,10 +82,52 @@ def _example_path(name: str):
     return folder.joinpath(f"{name}.toml")
 
 
+def _element_tags(text: str | None) -> list[int] | None:
+    """``--elements "1,2,5"`` as ints (None: not given)."""
+    if text is None:
+        return None
+    try:
+        tags = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        tags = []
+    if not tags:
+        raise ValueError(f"--elements must be comma-separated element tags (integers); "
+                         f"got {text!r}")
+    return tags
+
+
+def _check_forces(args: argparse.Namespace, sc, backend: str, options: dict) -> dict:
+    """Check the ``--forces`` request before the run; the backend options it needs."""
+    from roadsurf.files import check_output_path
+    from vbi_backends.section_forces import FORCE_BACKENDS, check_elements, has_section_forces
+
+    if args.forces is None:
+        if args.elements is not None or args.section is not None:
+            raise ValueError("--elements and --section go with --forces FILE")
+        return options
+    check_suffix(args.forces, RESULT_SUFFIXES, "--forces")
+    check_output_path(args.forces, "--forces")
+    if not has_section_forces(sc.bridge):
+        raise ValueError(f"--forces needs an imported bridge (opensees / ospgrillage) or a "
+                         f"girder deck; got {sc.bridge.name!r}")
+    if backend not in FORCE_BACKENDS:
+        raise ValueError(f"--forces needs backend {' or '.join(FORCE_BACKENDS)}; "
+                         f"got {backend!r}")
+    tags = _element_tags(args.elements)
+    if tags is not None:
+        check_elements(sc.bridge, tags, "--elements")
+    if backend == "coupled-fem":
+        return {**options, "store_dofs": True}
+    return options
+
+
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from roadsurf.files import atomic_path, check_output_path
     from vbi_backends import simulate
     from vbi_backends.scenario_io import load_scenario
+    from vbi_backends.section_forces import peaks, section_forces
 
     if (args.scenario is None) == (args.example is None):
         raise ValueError("give a scenario file or --example NAME (exactly one)")
@@ -81,12 +139,22 @@ def run(args: argparse.Namespace) -> int:
         check_suffix(args.plot, _figure_suffixes(), "--plot")
         check_output_path(args.plot, "--plot")
     sc, backend, options = load_scenario(path)
-    res = simulate(sc, backend=args.backend or backend, **options)
+    backend = args.backend or backend
+    options = _check_forces(args, sc, backend, options)
+    res = simulate(sc, backend=backend, **options)
+    summary = res.summary()
+    forces = None
+    if args.forces:
+        forces = section_forces(res, sc, _element_tags(args.elements), args.section)
+        summary.update(peaks(forces))
     if args.output:
         with atomic_path(args.output, "-o/--output") as tmp:
             res.to_npz(tmp)
     if args.plot:
         with atomic_path(args.plot, "--plot") as tmp:
             res.plot(tmp)
-    print(json.dumps(res.summary(), indent=2))
+    if forces is not None:
+        with atomic_path(args.forces, "--forces") as tmp:
+            np.savez_compressed(tmp, **forces)
+    print(json.dumps(summary, indent=2))
     return 0

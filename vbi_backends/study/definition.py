@@ -65,7 +65,7 @@ class StudyError(ValueError):
 
 #: Metrics of a study without ``[outputs] quantities`` (the rotations are asked for by name).
 DEFAULT_QUANTITIES: tuple[str, ...] = tuple(q for q in METRICS if q not in (
-    "body_roll_acc_rms", "body_pitch_acc_rms"))
+    "body_roll_acc_rms", "body_pitch_acc_rms", "element_moment"))
 
 _SECTIONS = ("study", "grid", "road", "bridge", "vehicle", "vehicles", "vehicle_groups",
              "traffic", "bumps", "scenario", "outputs", "summary", "backend_options", "task",
@@ -74,7 +74,7 @@ _STUDY_KEYS = ("name", "title", "seed", "samples")
 _GRID_REQUIRED = ("speeds", "descriptions", "backends")
 _GRID_KEYS = (*_GRID_REQUIRED, "vehicles", "lane_offsets", "tyres")
 _ROAD_KEYS = (*registry.ROAD_SPECTRUM_KEYS, "dx", "approach", "measured", "measured_offsets")
-_OUTPUT_KEYS = ("quantities", "points", "time_histories")
+_OUTPUT_KEYS = ("quantities", "points", "time_histories", "elements")
 _SUMMARY_KEYS = ("reference", "reference_backend", "reference_vehicle", "reference_lane",
                  "reference_tyre", "confidence", "percentiles", "error_band", "margins")
 #: The ``fit`` road description: tracks from the closed-form coherence model fitted to the
@@ -228,6 +228,10 @@ class Study:
         ``x`` coordinate in m.
     time_histories : bool
         Also store the time histories of every task (NPZ files).
+    elements : tuple of int
+        Element tags of an imported bridge whose force histories are recorded
+        (``element_force@<tag>`` in the time histories; the ``element_moment`` metric
+        gives one ``element_moment@<tag>`` column each).
     reference : str
         Reference description of the paired differences in the summary.
     reference_backend : str
@@ -297,6 +301,7 @@ class Study:
     quantities: tuple[str, ...] = DEFAULT_QUANTITIES
     points: tuple[Any, ...] = ("midspan",)
     time_histories: bool = False
+    elements: tuple[int, ...] = ()
     reference: str = ""
     reference_backend: str = ""
     confidence: float = 0.95
@@ -367,6 +372,7 @@ class Study:
                   "backend_options": _parse_backend_options(_table(data, "backend_options"),
                                                             grid["backends"]),
                   "task": _parse_task(_table(data, "task"))}
+        _check_elements(fields)
         try:  # the path keys are text (their files are read by the fingerprint)
             registry.input_files(fields["bridge"], _all_vehicle_tables(fields), (), base)
         except ValueError as exc:
@@ -394,6 +400,8 @@ class Study:
             "backend_options": {k: dict(v) for k, v in self.backend_options.items()},
             "task": dict(self.task),
         }
+        if self.elements:
+            d["outputs"]["elements"] = list(self.elements)
         if self.vehicle_sets:
             d["grid"]["vehicles"] = [name for name, _ in self.vehicle_sets]
             d["vehicle_groups"] = {k: [dict(t) for t in v] for k, v in
@@ -491,11 +499,14 @@ class Study:
         """Metric column names, in output order.
 
         Point-dependent quantities get one column per output point: the bare
-        quantity name for ``"midspan"``, ``"<quantity>@<x>m"`` for a coordinate.
+        quantity name for ``"midspan"``, ``"<quantity>@<x>m"`` for a coordinate;
+        ``element_moment`` one ``"element_moment@<tag>"`` column per element.
         """
         names: list[str] = []
         for q in self.quantities:
-            if METRICS[q][1]:
+            if q == "element_moment":
+                names.extend(f"{q}@{e}" for e in self.elements)
+            elif METRICS[q][1]:
                 names.extend(metric_name(q, p) for p in self.points)
             else:
                 names.append(q)
@@ -1176,8 +1187,34 @@ def _parse_outputs(out: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(time_histories, bool):
         raise StudyError(f"[outputs] time_histories must be true or false; "
                          f"got {time_histories!r}")
+    elements = out.get("elements", [])
+    if not isinstance(elements, list) or any(
+            isinstance(e, bool) or not isinstance(e, int) for e in elements):
+        raise StudyError(f"[outputs] elements must be a list of element tags (integers); "
+                         f"got {elements!r}")
+    _unique("[outputs] elements", elements)
+    if ("element_moment" in quantities) != bool(elements):
+        raise StudyError("[outputs] the quantity 'element_moment' and a non-empty list "
+                         f"elements go together; got elements = {elements!r}")
     return {"quantities": quantities, "points": tuple(points),
-            "time_histories": time_histories}
+            "time_histories": time_histories, "elements": tuple(elements)}
+
+
+def _check_elements(fields: Mapping[str, Any]) -> None:
+    """``[outputs] elements``: an imported bridge, and the DOF history on coupled-fem."""
+    if not fields["elements"]:
+        return
+    if fields["bridge"].get("type") not in ("opensees", "ospgrillage"):
+        raise StudyError(f"[outputs] elements needs an imported bridge ([bridge] type = "
+                         f"'opensees' or 'ospgrillage'); got {fields['bridge'].get('type')!r}")
+    for b in fields["backends"]:
+        if b not in ("coupled-fem", "modal"):
+            raise StudyError(f"[outputs] elements needs backends 'coupled-fem' or 'modal' "
+                             f"(they keep the bridge state); got {b!r}")
+    fem = fields["backend_options"].get("coupled-fem", {})
+    if "coupled-fem" in fields["backends"] and fem.get("store_dofs") is not True:
+        raise StudyError("[outputs] elements on coupled-fem needs the DOF history: set "
+                         "[backend_options.coupled-fem] store_dofs = true")
 
 
 def _parse_summary(summ: Mapping[str, Any], grid: Mapping[str, Any]) -> dict[str, Any]:

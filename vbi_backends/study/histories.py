@@ -4,9 +4,14 @@
 ``[outputs] time_histories = true``) into one ``xarray.Dataset`` over the grid dimensions
 present in the tasks (``sample, speed, description, backend, vehicle, lane, tyre``) and a
 ``step`` dimension (histories of different lengths, e.g. at different speeds, are padded
-with NaN; ``n_steps`` holds each task's length). :func:`write_histories` writes it, from the
-calling (parent) process only: workers never touch it, and its content depends only on the
-store, so it is the same whatever the number of workers or the executor.
+with NaN; ``n_steps`` holds each task's length); per-task arrays that are not histories
+(``output_x``, ``moment_x``: not one value per time step) get a ``<name>_index`` dimension
+instead of ``step``. A 2D history keeps its first column
+(the first wheel or point), except the element forces of ``[outputs] elements``
+(``element_force@<tag>``), which keep every component along a ``component_<k>``
+dimension (``k`` components, e.g. 12 for a beam's ``localForce``). :func:`write_histories`
+writes it, from the calling (parent) process only: workers never touch it, and its content
+depends only on the store, so it is the same whatever the number of workers or the executor.
 """
 
 from __future__ import annotations
@@ -52,13 +57,29 @@ def histories_dataset(study: Study, folder: str | os.PathLike[str]) -> Any:
     for t in tasks:
         at = tuple(coords[d].index(getattr(t, d)) for d in dims)
         with np.load(folder / files[t.key], allow_pickle=False) as z:
+            nt = z["t"].shape[0] if "t" in z.files else None
             for name in z.files:
-                data.setdefault(name, []).append((at, np.asarray(z[name], dtype=float)))
+                a = np.asarray(z[name], dtype=float)
+                key = name if nt is None or a.shape[:1] == (nt,) else (name,)
+                data.setdefault(key, []).append((at, a))
     shape = tuple(len(coords[d]) for d in dims)
     out = {}
     steps = np.zeros(shape, dtype=np.int64)
     for name, items in data.items():
         n = max(a.shape[0] for _, a in items)
+        if isinstance(name, tuple):                 # per-task data, e.g. output_x
+            arr = np.full((*shape, n), np.nan)
+            for at, a in items:
+                arr[at][:a.shape[0]] = a.ravel()[:n]
+            out[name[0]] = ((*dims, f"{name[0]}_index"), arr)
+            continue
+        if name.startswith("element_force@"):      # every component: (..., step, k)
+            k = items[0][1].shape[1]
+            arr = np.full((*shape, n, k), np.nan)
+            for at, a in items:
+                arr[at][:a.shape[0]] = a
+            out[name] = ((*dims, "step", f"component_{k}"), arr)
+            continue
         arr = np.full((*shape, n), np.nan)
         for at, a in items:
             arr[at][:a.shape[0]] = a.ravel()[:n] if a.ndim == 1 else a[:, 0]

@@ -602,11 +602,11 @@ def scenario_for(study: Study, task: Task, road: Any, bridge: Any = None) -> Any
                         **task_study(study, task).scenario)
 
 
-def _simulate(study: Study, task: Task, road: Any) -> Any:
+def _simulate(study: Study, task: Task, road: Any, sc: Any = None) -> Any:
     import vbi_backends as vbi
     from vbi_backends.backends.base import UnknownOptionWarning
 
-    sc = _scenario(study, task, road)
+    sc = _scenario(study, task, road) if sc is None else sc
     with warnings.catch_warnings():
         warnings.simplefilter("error", UnknownOptionWarning)
         return vbi.simulate(sc, backend=task.backend,
@@ -656,13 +656,21 @@ def metric_value(res: Any, quantity: str) -> float:
                      f"vbi_backends.registry.METRICS; got {quantity!r}")
 
 
-def metrics_of(study: Study, res: Any) -> dict[str, float]:
+def metrics_of(study: Study, res: Any, scenario: Any = None) -> dict[str, float]:
     """Extract :attr:`Study.metric_names` from a :class:`vbi_backends.Result` (the DAFs
-    at each output point, the others by :func:`metric_value`)."""
+    at each output point, ``element_moment`` by
+    :func:`~vbi_backends.section_forces.element_moment` of each element of
+    ``[outputs] elements``, which needs the ``scenario`` that was run, the others by
+    :func:`metric_value`)."""
+    from vbi_backends.section_forces import element_moment
+
     out: dict[str, float] = {}
     has_moment = res.moment is not None and len(res.moment_x) > 0
     for q in study.quantities:
-        if q in ("daf_deflection", "daf_moment"):
+        if q == "element_moment":
+            for tag in study.elements:
+                out[f"{q}@{tag}"] = element_moment(res, scenario, tag)
+        elif q in ("daf_deflection", "daf_moment"):
             for p in study.points:
                 name = q if p == "midspan" else f"{q}@{float(p):g}m"
                 point = None if p == "midspan" else float(p)
@@ -679,7 +687,8 @@ def metrics_of(study: Study, res: Any) -> dict[str, float]:
 def run_simulation(study: Study, task: Task) -> Any:
     """Simulate ``task`` and return its metrics (and time histories if asked for)."""
     road = road_for(study, task, build_bridge(study))
-    return task_output(study, _simulate(study, task, road))
+    sc = _scenario(study, task, road)
+    return task_output(study, _simulate(study, task, road, sc), sc)
 
 
 def run_simulations(study: Study, tasks: Sequence[Task]) -> list[Any]:
@@ -717,13 +726,14 @@ def run_simulations(study: Study, tasks: Sequence[Task]) -> list[Any]:
         warnings.simplefilter("error", UnknownOptionWarning)
         results = vbi.simulate_batch(scs, backend=tasks[0].backend,
                                      **study.backend_options.get(tasks[0].backend, {}))
-    return [task_output(study, res) for res in results]
+    return [task_output(study, res, sc) for res, sc in zip(results, scs)]
 
 
-def task_output(study: Study, res: Any) -> Any:
-    """What a task returns for the :class:`vbi_backends.Result` ``res``: its metrics
-    (:func:`metrics_of`), with the time histories if the study asks for them."""
-    metrics = metrics_of(study, res)
+def task_output(study: Study, res: Any, scenario: Any = None) -> Any:
+    """What a task returns for the :class:`vbi_backends.Result` ``res`` of ``scenario``:
+    its metrics (:func:`metrics_of`), with the time histories if the study asks for
+    them (and ``element_force@<tag>``, shape (nt, k), for ``[outputs] elements``)."""
+    metrics = metrics_of(study, res, scenario)
     if not study.time_histories:
         return metrics
     hist = {"t": res.t, "contact_force": res.contact_force, "in_contact": res.in_contact,
@@ -732,6 +742,8 @@ def task_output(study: Study, res: Any) -> Any:
             "vehicle_acceleration": res.vehicle_acceleration}
     if res.moment is not None:
         hist.update(moment_x=res.moment_x, moment=res.moment, static_moment=res.static_moment)
+    for tag in study.elements:
+        hist[f"element_force@{tag}"] = res.element_forces(tag, scenario)
     return metrics, hist
 
 
@@ -754,7 +766,12 @@ def check_models(study: Study) -> None:
     from vbi_backends.backends.base import UnknownOptionWarning
 
     try:
-        build_bridge(study)
+        if study.elements:
+            from vbi_backends.section_forces import check_elements
+
+            check_elements(build_bridge(study), study.elements, "[outputs] elements")
+        else:
+            build_bridge(study)
         for b in study.backends:
             cls = vbi.get_backend(b)
             with warnings.catch_warnings():
