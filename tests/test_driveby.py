@@ -331,3 +331,65 @@ def test_driveby_cli_bad_input_one_line_no_output(tmp_path, capsys):
     assert len(err) == 1 and "unknown key" in err[0] and "speed" in err[0]
     assert not out.exists()
     assert main(["driveby", str(tmp_path / "missing.toml")]) == 2
+
+
+GRID_TOML = """
+[study]
+name = "grid-driveby"
+seed = 20261222
+samples = 1
+[grid]
+speeds = [12.0]
+descriptions = ["isotropic"]
+backends = ["modal"]
+vehicles = ["h20_44", "hs20_44"]
+lane_offsets = [-1.8, 1.8]
+[road]
+class = "A"
+[bridge]
+type = "girder_bridge"
+mesh = [10, 8]
+[driveby]
+classes = ["smooth"]
+band = [3.0, 7.0]
+[[driveby.damage]]
+case = "healthy"
+[[driveby.damage]]
+case = "modulus"
+alpha = 0.19
+"""
+
+
+@pytest.mark.slow
+def test_driveby_cli_vehicle_and_lane_grids(tmp_path):
+    # [grid] vehicles x lane_offsets: every (vehicle, lane) pair is a row group of the
+    # dataset with its own columns, and the bridge's true frequency obeys the exact
+    # sqrt(1 - alpha) scaling of a uniform modulus loss in every one of them
+    from vbi_backends.cli import main
+
+    f = tmp_path / "grid.toml"
+    f.write_text(GRID_TOML)
+    assert main(["driveby", str(f), "-o", str(tmp_path / "out"), "--workers", "1",
+                 "--no-figures"]) == 0
+    d = np.load(tmp_path / "out" / "dataset.npz")
+    assert d["damage"].size == 2 * 2 * 2                  # vehicles x lanes x damage states
+    pairs = {(str(v), float(ln)) for v, ln in zip(d["vehicle"], d["lane"])}
+    assert pairs == {(v, ln) for v in ("h20_44", "hs20_44") for ln in (-1.8, 1.8)}
+    healthy, damaged = d["damage"] == "healthy", d["damage"] != "healthy"
+    np.testing.assert_allclose(d["f_true"][damaged], 0.9 * d["f_true"][healthy], rtol=1e-9)
+    text = (tmp_path / "out" / "data_dictionary.md").read_text()
+    assert "vehicle" in text and "lane" in text
+
+
+def test_dataset_keeps_the_lane_grid():
+    # the study names the lane column lane_offset; the dataset's dimension is "lane"
+    from vbi_backends.driveby.dataset import long_table
+
+    metrics = {"sample": np.array([0, 0]), "speed": np.array([12.0, 12.0]),
+               "vehicle": np.array(["h20_44", "h20_44"]),
+               "lane_offset": np.array([-1.8, 1.8]),
+               "f_true@A@healthy": np.array([4.8, 4.9])}
+    t = long_table(metrics, ["A"], ["healthy"], 4.84)
+    np.testing.assert_array_equal(t["lane"], [-1.8, 1.8])
+    np.testing.assert_array_equal(t["f_true"], [4.8, 4.9])
+    assert "lane_offset" in metrics                        # the caller's table is kept

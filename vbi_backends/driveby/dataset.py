@@ -61,6 +61,9 @@ def long_table(metrics: Mapping[str, np.ndarray], classes: Sequence[str],
     f_healthy : float
         First frequency of the healthy bridge, Hz.
     """
+    metrics = dict(metrics)
+    if "lane_offset" in metrics:          # the study's column name of the lane grid
+        metrics["lane"] = metrics.pop("lane_offset")
     dims = [k for k in ("sample", "speed", "description", "backend", "vehicle", "lane")
             if k in metrics]
     feats = sorted({k.split("@")[0] for k in metrics if k.count("@") == 2})
