@@ -42,8 +42,14 @@ included: say so when you use it).
 Damping: a Rayleigh damping ``C = a0 M + a1 K`` keeps its coefficients (the damping
 follows the stiffness: ``C_d = a0 M + a1 K_d``); any other ``C`` is kept unchanged.
 Beams get their element ``EI`` reduced too (their bending moment is ``EI w''``). A deck's
-moment recovery rows keep the healthy material (moments read in a damaged region are
-``1 / (1 - alpha)`` too large there); deflections and every vehicle output are exact.
+moment recovery rows (:meth:`DeckBridge.moment_interpolation`,
+:meth:`DeckBridge.girder_moment_interpolation`) keep the healthy material: at a section
+through damaged elements, each damaged element's own term (a shell's ``-int m_xx dy``, a
+girder frame's bending moment plus its axial-force couple ``e N``) is read ``1 / (1 - alpha)``
+too large, the undamaged elements' terms are exact, so ``M(x)`` and ``M_g(x)`` there are
+too large by ``alpha / (1 - alpha)`` times the damaged elements' share of the section's
+moment; sections outside the damaged region, deflections and every vehicle output are
+exact.
 
 A damaged bridge is a new object: its matrices differ, so its :func:`fingerprint`,
 its eigen-solution (:meth:`~vbi_backends.bridges.Bridge.eigen`, cached by matrix
