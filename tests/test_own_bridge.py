@@ -179,3 +179,46 @@ def test_study_elements_refusals():
     # a study without elements keeps its old definition (and fingerprint)
     plain = Study.from_dict({**base, "outputs": {"quantities": ["dlc"]}}, check_backends=False)
     assert "elements" not in plain.to_dict()["outputs"]
+
+
+GIRDER_RUN = """
+backend = "coupled-fem"
+[bridge]
+type = "girder_bridge"
+mesh = [20, 8]
+damping = 0.02
+[vehicle]
+type = "moving_force"
+P = 1.0e5
+speed = 10.0
+lane_offset = 1.2
+"""
+
+
+def test_vbi_run_forces_on_a_girder_deck(tmp_path, capsys):
+    # a built-in girder deck: --forces writes each girder's moment at midspan; statics
+    # of the simply supported span give the total P L / 4 with the force at midspan
+    from vbi_backends.cli import main
+
+    (tmp_path / "g.toml").write_text(GIRDER_RUN)
+    out = tmp_path / "forces.npz"
+    assert main(["run", str(tmp_path / "g.toml"), "-o", str(tmp_path / "r.npz"),
+                 "--forces", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    z = np.load(out)
+    assert float(z["section_x"]) == pytest.approx(12.5)
+    gm = z["girder_moment"]
+    assert gm.shape == (z["t"].size, 4) and z["girder_y"].size == 4
+    assert summary["max_girder_moment"] == pytest.approx(list(gm.max(axis=0)), rel=1e-12)
+    # the girder strips add up to the section moment; its peak is P L / 4 within the
+    # run's moment DAF (above) and the moment recovery's mesh error (a few %, below:
+    # column-centre interpolation on 20 elements per span)
+    from vbi_backends.result import Result
+
+    res = Result.from_npz(tmp_path / "r.npz")
+    total = gm.sum(axis=1).max()
+    ref = 1.0e5 * 25.0 / 4
+    assert 0.95 * ref < total < (res.daf("moment") + 0.02) * ref
+    # the girder under the eccentric force (y = +1.2 m: girders at -3.6, -1.2, 1.2, 3.6)
+    # carries the largest share
+    assert int(np.argmax(gm.max(axis=0))) == int(np.argmin(np.abs(z["girder_y"] - 1.2)))
