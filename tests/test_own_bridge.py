@@ -222,3 +222,21 @@ def test_vbi_run_forces_on_a_girder_deck(tmp_path, capsys):
     # the girder under the eccentric force (y = +1.2 m: girders at -3.6, -1.2, 1.2, 3.6)
     # carries the largest share
     assert int(np.argmax(gm.max(axis=0))) == int(np.argmin(np.abs(z["girder_y"] - 1.2)))
+
+
+def test_study_unknown_element_is_refused_before_the_run(tmp_path):
+    # the tags are checked against the built bridge in the parent, before anything runs
+    pytest.importorskip("openseespy.opensees")
+    from vbi_backends.study import Study, StudyError
+    from vbi_backends.study.simulation import check_models
+
+    _write(tmp_path, ["deck.py"])
+    st = Study.from_dict({
+        "study": {"name": "t", "seed": 1, "samples": 1},
+        "grid": {"speeds": [10.0], "descriptions": ["identical"], "backends": ["modal"]},
+        "road": {"class": "A"}, "vehicle": {"type": "quarter_car"},
+        "bridge": {"type": "opensees", "script": "deck.py", "deck_z": 0.0},
+        "outputs": {"quantities": ["element_moment"], "elements": [1006, 77]}},
+        base_dir=tmp_path)
+    with pytest.raises(StudyError, match="element 77 has no recorded force"):
+        check_models(st)
