@@ -367,10 +367,9 @@ def test_driveby_cli_vehicle_and_lane_grids(tmp_path):
     # sqrt(1 - alpha) scaling of a uniform modulus loss in every one of them
     from vbi_backends.cli import main
 
-    f = tmp_path / "grid.toml"
-    f.write_text(GRID_TOML)
-    assert main(["driveby", str(f), "-o", str(tmp_path / "out"), "--workers", "1",
-                 "--no-figures"]) == 0
+    (tmp_path / "grid.toml").write_text(GRID_TOML)
+    argv = ["driveby", str(tmp_path / "grid.toml"), "-o", str(tmp_path / "out")]
+    assert main([*argv, "--workers", "1", "--no-figures"]) == 0
     d = np.load(tmp_path / "out" / "dataset.npz")
     assert d["damage"].size == 2 * 2 * 2                  # vehicles x lanes x damage states
     pairs = {(str(v), float(ln)) for v, ln in zip(d["vehicle"], d["lane"])}

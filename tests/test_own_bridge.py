@@ -74,8 +74,12 @@ def _check_girder_moments(summary: dict, forces_file: Path) -> None:
     # peak within 5 % below it (measured ratio 0.998 with DAF 1.057)
     assert 0.95 * static < m < (res.daf() + 0.03) * static
     # reactions: the vertical DOFs of the end lines carry the load (order P)
-    vert = z["reaction_dofs"][:, 1] == 3
-    assert 0.9 * p < np.max(z["reactions"][:, vert].sum(axis=1)) < 1.2 * p
+    assert 0.9 * p < _vertical_reactions(z, 3) < 1.2 * p
+
+
+def _vertical_reactions(z, dof: int) -> float:
+    """Peak over time of the summed support reactions at DOF ``dof`` (1-based), N."""
+    return float(np.max(z["reactions"][:, z["reaction_dofs"][:, 1] == dof].sum(axis=1)))
 
 
 def test_documented_opensees_crossing(tmp_path, monkeypatch, capsys):
@@ -129,8 +133,7 @@ def test_documented_example_end_to_end(tmp_path, monkeypatch, capsys):
     p = float(Result.from_npz(tmp_path / "grillage.npz").static_wheel_load.sum())
     # the grillage's supports carry the truck (vertical = y, DOF 2, in ospgrillage axes):
     # with the whole truck on the 16 m deck the reactions are its weight (+- dynamics)
-    vert = z["reaction_dofs"][:, 1] == 2
-    assert 0.9 * p < np.max(z["reactions"][:, vert].sum(axis=1)) < 1.3 * p
+    assert 0.9 * p < _vertical_reactions(z, 2) < 1.3 * p
 
 
 def test_section_force_refusals(tmp_path, monkeypatch, capsys):
