@@ -203,12 +203,13 @@ def stepped_beam_frequencies(segments: list[tuple[float, float, float]], n_modes
     return np.asarray(roots[:n_modes]) / (2 * math.pi)
 
 
-def perturbation_shifts(K, M, dK, n_modes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def perturbation_shifts(K, M, dK, n_modes: int, healthy: tuple | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eigenvalue shifts (rad^2/s^2) of ``K + dK`` against ``K`` (mass ``M``), modes 1..n:
     the exact ones and the first- and second-order Rayleigh-Schroedinger perturbation
     ``d1 = phi_k^T dK phi_k``, ``d2 = d1 + sum_{j != k} (phi_j^T dK phi_k)^2 /
     (lambda_k - lambda_j)`` over every mode of the model (dense, mass-normalised modes;
-    distinct eigenvalues).
+    distinct eigenvalues). ``healthy``: ``scipy.linalg.eigh(K, M)`` if already computed.
 
     Returns
     -------
@@ -218,7 +219,7 @@ def perturbation_shifts(K, M, dK, n_modes: int) -> tuple[np.ndarray, np.ndarray,
 
     k, m, d = (np.asarray(a.toarray() if hasattr(a, "toarray") else a, dtype=float)
                for a in (K, M, dK))
-    lam, phi = eigh(k, m)
+    lam, phi = eigh(k, m) if healthy is None else healthy
     lam_d = eigh(k + d, m, eigvals_only=True)
     g = phi.T @ d @ phi
     first = np.diag(g)[:n_modes].copy()
@@ -300,14 +301,17 @@ def _deck_local_rows() -> list[list[str]]:
     """First- and second-order perturbation errors of local losses on the girder deck,
     against the deck's own damaged eigenvalues (dense, every mode)."""
     damage = require("vbi_backends.damage")
+    from scipy.linalg import eigh
+
     deck = _coarse_deck()
+    healthy = eigh(deck.K.toarray(), deck.M.toarray())
     rows = []
     for label, kw in (("whole girder 1", {"part": "girders", "girder_index": 1}),
                       ("girder 0, x = 5-12 m", {"part": "girders", "girder_index": 0,
                                                 "x": (5.0, 12.0)})):
         ke = damage.element_stiffness(deck, **kw)
         for a in (0.05, 0.1):
-            exact, first, second = perturbation_shifts(deck.K, deck.M, -a * ke, 4)
+            exact, first, second = perturbation_shifts(deck.K, deck.M, -a * ke, 4, healthy)
             rel1 = np.abs(first / exact - 1)
             rel2 = np.abs(second / exact - 1)
             rows.append([label, f"{a:g}", f"{100 * rel1[0]:.2f}", f"{100 * rel1.max():.2f}",
