@@ -178,3 +178,28 @@ def test_settlement_shape_is_a_rigid_rotation(deck):
                                 bearing_stiffness=1e9)
     we = damage.settlement_shape(g, np.arange(g.bearing_nodes.size), delta, x, y)
     np.testing.assert_allclose(we, -delta, rtol=1e-8)
+
+
+@pytest.mark.parametrize("make", [
+    lambda d: damage.girder_segment(d, 0.5, 1, x=(10.0, 15.0)),
+    lambda d: damage.girder(d, 0.5, 1),
+    lambda d: damage.modulus(d, 0.3),
+])
+def test_damaged_deck_moments_obey_statics(deck, make):
+    # a static point load P at (12.5 m, y) on the simply supported 25 m deck: statics give
+    # the section moment P x / 2 (x <= 12.5 m) whatever the stiffness distribution; the
+    # recovered moments meet it to round-off (measured 1e-12) only when the damaged
+    # elements' own terms use the damaged material (the healthy rows miss by > 5 %)
+    import scipy.sparse.linalg as spla
+
+    dam = make(deck)
+    p, xs = 1.0e5, np.array([6.875, 11.875, 12.5])
+    for y in (deck.girder_y[1], 0.0):
+        f = -p * np.asarray(deck.deck_interpolation(np.array([12.5]), np.array([y])).toarray())
+        u = spla.spsolve(dam.K.tocsc(), f.ravel())
+        np.testing.assert_allclose(dam.moment_interpolation(xs) @ u, p * xs / 2, rtol=1e-9)
+        g = np.concatenate([dam.girder_moment_interpolation(x) @ u for x in xs])
+        np.testing.assert_allclose(g.reshape(3, -1).sum(axis=1), p * xs / 2, rtol=1e-9)
+        if "modulus" not in dam.name:
+            old = deck.moment_interpolation(xs) @ u
+            assert np.max(np.abs(old / (p * xs / 2) - 1)) > 0.05

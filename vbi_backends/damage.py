@@ -41,15 +41,18 @@ included: say so when you use it).
 
 Damping: a Rayleigh damping ``C = a0 M + a1 K`` keeps its coefficients (the damping
 follows the stiffness: ``C_d = a0 M + a1 K_d``); any other ``C`` is kept unchanged.
-Beams get their element ``EI`` reduced too (their bending moment is ``EI w''``). A deck's
-moment recovery rows (:meth:`DeckBridge.moment_interpolation`,
-:meth:`DeckBridge.girder_moment_interpolation`) keep the healthy material: at a section
-through damaged elements, each damaged element's own term (a shell's ``-int m_xx dy``, a
-girder frame's bending moment plus its axial-force couple ``e N``) is read ``1 / (1 - alpha)``
-too large, the undamaged elements' terms are exact, so ``M(x)`` and ``M_g(x)`` there are
-too large by ``alpha / (1 - alpha)`` times the damaged elements' share of the section's
-moment; sections outside the damaged region, deflections and every vehicle output are
-exact.
+Beams get their element ``EI`` reduced too (their bending moment is ``EI w''``). A girder
+deck's moment recovery rows (:meth:`DeckBridge.moment_interpolation`,
+:meth:`DeckBridge.girder_moment_interpolation`) are the sum of each element's own term
+per element column (a shell's ``-int m_xx dy``, a girder frame's sagging moment plus its
+axial-force couple ``e N``): a girder loss replaces the damaged frames' terms by ``1 -
+alpha`` times theirs (:func:`girder_moment_terms`), a uniform modulus loss scales the
+rows by ``1 - alpha``, so the recovered moments obey statics on the damaged deck as on the
+healthy one (to round-off). A loss of deck SHELLS (:func:`slab_patch`, ``part="deck"``
+or ``"all"``) keeps the shells' healthy terms: at a section through damaged shells their
+terms are ``1 / (1 - alpha)`` too large, so ``M(x)`` and ``M_g(x)`` there are too large by
+``alpha / (1 - alpha)`` times the damaged shells' share of the section's moment; other
+sections, deflections and every vehicle output are exact.
 
 A damaged bridge is a new object: its matrices differ, so its :func:`fingerprint`,
 its eigen-solution (:meth:`~vbi_backends.bridges.Bridge.eigen`, cached by matrix
@@ -72,7 +75,7 @@ import scipy.sparse as sp
 from .bridges.base import Bridge, matrix_digest
 from .bridges.beam import BeamBridge
 from .bridges.deck import DeckBridge
-from .bridges.frame import frame3d
+from .bridges.frame import frame3d, frame_section_rows
 from .bridges.plate import MITC4, flat_shell
 
 __all__ = ["CASES", "apply", "bearing", "check_alpha", "element_region", "element_stiffness",
@@ -174,21 +177,37 @@ def _deck_shells(br: DeckBridge, x, y) -> sp.csr_matrix:
     return _assemble_free(edofs, ke, br.free_index, br.n_dof)
 
 
-def _deck_girders(br: DeckBridge, x, y, index: int | None) -> sp.csr_matrix:
+def _girder_elements(br: DeckBridge, x, y, index: int | None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Girder elements of a region: their start nodes, girders and element columns."""
     xg, yg = br.x_nodes, br.y_nodes
-    nxn, m = xg.size, br.material
+    nxn = xg.size
     gs = range(br.girder_y.size) if index is None else [index]
-    ni = []
+    ni, gi, ci = [], [], []
     for g in gs:
         if not _inside(np.array([br.girder_y[g]]), y)[0]:
             continue
         jg = int(np.argmin(np.abs(yg - br.girder_y[g])))
         cols = np.flatnonzero(_inside(0.5 * (xg[:-1] + xg[1:]), x))
         ni.append(jg * nxn + cols)
-    ni = np.concatenate(ni) if ni else np.zeros(0, int)
+        gi.append(np.full(cols.size, g))
+        ci.append(cols)
+    if not ni:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0, int)
+    return np.concatenate(ni), np.concatenate(gi), np.concatenate(ci)
+
+
+def _girder_nodes(br: DeckBridge, k: np.ndarray) -> np.ndarray:
+    nxn = br.x_nodes.size
+    return np.stack([br.x_nodes[k % nxn], br.y_nodes[k // nxn], np.zeros(k.size)], axis=1)
+
+
+def _deck_girders(br: DeckBridge, x, y, index: int | None) -> sp.csr_matrix:
+    m = br.material
+    ni = _girder_elements(br, x, y, index)[0]
     if ni.size == 0:
         return sp.csr_matrix((br.n_dof, br.n_dof))
-    nodes = lambda k: np.stack([xg[k % nxn], yg[k // nxn], np.zeros(k.size)], axis=1)  # noqa: E731
+    nodes = lambda k: _girder_nodes(br, k)  # noqa: E731
     off = np.array([0.0, 0.0, -float(m["girder_offset"])])
     ke, _ = frame3d(nodes(ni), nodes(ni + 1), m["girder"], off, off,
                     lumped=m["mass"] == "lumped", rotary_inertia=m["rotary_inertia"])
@@ -237,6 +256,46 @@ def element_stiffness(bridge: Bridge, x: Any = None, y: Any = None, part: str = 
     if part in ("all", "girders") and ng:
         k = k + _deck_girders(bridge, xb, yb, girder_index)
     return k.tocsr()
+
+
+def girder_moment_terms(br: DeckBridge, x: Any = None, y: Any = None,
+                        girder_index: int | None = None) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """The girder elements' own terms of a girder deck's moment rows, for a region.
+
+    The moment rows of :class:`~vbi_backends.bridges.deck.DeckBridge` add, per element
+    column, the shells' ``-int m_xx dy`` and each girder frame's sagging moment plus its
+    axial-force couple ``-My + e N`` at the element centre (``e``: the girder offset).
+    These are the frame terms of the girder elements selected as by
+    :func:`element_stiffness` (``part="girders"``), in the same rows.
+
+    Returns
+    -------
+    mom : csr_matrix, shape (n_columns, n_dof)
+        Their part of ``bridge.moment_rows``.
+    gmom : csr_matrix, shape (n_girders * n_columns, n_dof)
+        Their part of ``bridge.girder_moment_rows``.
+    """
+    ncol, ng = br.x_nodes.size - 1, br.girder_y.size
+    ni, gi, ci = _girder_elements(br, _box(x, "x"), _box(y, "y"), girder_index)
+    e = float(br.material["girder_offset"])
+    off = np.array([0.0, 0.0, -e])
+    fr = frame_section_rows(_girder_nodes(br, ni), _girder_nodes(br, ni + 1),
+                            br.material["girder"], 0.5, off, off)
+    vals = -fr[:, 1] + e * fr[:, 0]
+    cols = np.concatenate([6 * ni[:, None] + np.arange(6), 6 * (ni + 1)[:, None]
+                           + np.arange(6)], axis=1)
+    return (br.free_rows(ci[:, None], cols, vals, ncol),
+            br.free_rows((gi * ncol + ci)[:, None], cols, vals, ng * ncol))
+
+
+def _damaged_moment_rows(bridge: DeckBridge, a: float, x: Any, y: Any, part: str,
+                         girder_index: int | None) -> dict[str, Any]:
+    """Moment rows of a girder loss ``a``: the damaged frames' terms times ``1 - a``."""
+    if part == "deck" or bridge.girder_moment_rows is None or bridge.moment_rows is None:
+        return {}
+    mom, gmom = girder_moment_terms(bridge, x, y, girder_index)
+    return {"moment_rows": (bridge.moment_rows - a * mom).tocsr(),
+            "girder_moment_rows": (bridge.girder_moment_rows - a * gmom).tocsr()}
 
 
 # ---- the damaged copy -----------------------------------------------------------------
@@ -292,6 +351,8 @@ def element_region(bridge: Bridge, alpha: float, x: Any = None, y: Any = None,
         ei = bridge.EI_elements.copy()
         ei[sel] *= 1.0 - a
         changes["EI_elements"] = ei
+    elif isinstance(bridge, DeckBridge):
+        changes = _damaged_moment_rows(bridge, a, x, y, part, girder_index)
     return _damaged(bridge, bridge.K - a * ke, case, **changes)
 
 
@@ -392,6 +453,10 @@ def modulus(bridge: Bridge, alpha: float) -> Bridge:
         springs = sp.csr_matrix((k[on], (dofs[on], dofs[on])), shape=bridge.K.shape)
     if isinstance(bridge, BeamBridge):
         changes["EI_elements"] = bridge.EI_elements * (1.0 - a)
+    elif isinstance(bridge, DeckBridge):
+        changes = {k: (1.0 - a) * getattr(bridge, k) for k in ("moment_rows",
+                                                              "girder_moment_rows")
+                   if getattr(bridge, k) is not None}
     K = springs + (1.0 - a) * (bridge.K - springs)
     return _damaged(bridge, K, {"case": "modulus", "alpha": a}, **changes)
 
