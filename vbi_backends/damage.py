@@ -79,8 +79,8 @@ from .bridges.frame import frame3d, frame_section_rows
 from .bridges.plate import MITC4, flat_shell
 
 __all__ = ["CASES", "apply", "bearing", "check_alpha", "element_region", "element_stiffness",
-           "fingerprint", "girder", "girder_segment", "modulus", "settlement_shape",
-           "slab_patch"]
+           "fingerprint", "girder", "girder_moment_terms", "girder_segment", "modulus",
+           "settlement_shape", "slab_patch"]
 
 PARTS = ("all", "deck", "girders")
 
