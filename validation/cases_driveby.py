@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ._harness import Context, Outcome, case, md_table, require
+from .harness import Context, Outcome, case, md_table, require
 
 #: the project's 25 m beam and a light test vehicle (mass ratio 0.2 %)
 L, EI, MU = 25.0, 4.865e10, 18358.0
