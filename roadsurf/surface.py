@@ -107,8 +107,9 @@ from .checks import (
     seed_record,
     surface_bytes,
 )
-from .fft1d import check_nyquist_step, check_sampling
 from .isotropic import outer_band, surface_spectrum
+from .profiles.fft1d import check_nyquist_step, check_sampling
+from .profiles.sampled import Profile, SampledRoad
 from .psd import RoadPSD, psd_from_dict
 from .randomization import (
     DEFAULT_MODES,
@@ -118,7 +119,6 @@ from .randomization import (
     random_modes,
     surface_at,
 )
-from .sampled import Profile, SampledRoad
 from .surface_fft import (
     DEFAULT_PAD,
     FFTPlan,

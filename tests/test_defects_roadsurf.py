@@ -385,7 +385,7 @@ def test_harmonic_profile_has_its_own_memory_estimate(monkeypatch):
     import math
     import time
 
-    from roadsurf.harmonic import harmonic_bins, harmonic_bytes
+    from roadsurf.profiles.harmonic import harmonic_bins, harmonic_bytes
 
     psd = rs.ISO8608("C")
     need, points = harmonic_bytes(psd, 30000.0, 0.05)
@@ -404,7 +404,7 @@ def test_harmonic_profile_has_its_own_memory_estimate(monkeypatch):
 # --- long kernels in chunks: progress and Ctrl-C -----------------------------------------
 
 def test_harmonic_kernel_result_does_not_depend_on_the_chunks(monkeypatch):
-    import roadsurf.harmonic as harm
+    import roadsurf.profiles.harmonic as harm
 
     psd = rs.ISO8608("C")
     ref = rs.profile(psd, 400.0, 0.05, seed=SEED, method="harmonic")

@@ -119,8 +119,9 @@ def test_data_types_below_io_and_plot():
     g = _graph(RS)
     data = {"roadsurf.psd", "roadsurf.profiles", "roadsurf.surface", "roadsurf.tracks",
             "roadsurf.coherence", "roadsurf.isotropic", "roadsurf.files", "roadsurf.checks",
-            "roadsurf.surface_fft", "roadsurf.randomization", "roadsurf.fft1d",
-            "roadsurf.harmonic", "roadsurf.sampled", "roadsurf.semi_analytical",
+            "roadsurf.surface_fft", "roadsurf.randomization", "roadsurf.profiles.fft1d",
+            "roadsurf.profiles.harmonic", "roadsurf.profiles.sampled",
+            "roadsurf.profiles.generate", "roadsurf.semi_analytical",
             "roadsurf.closed_forms", "roadsurf.estimation"}
     for m in sorted(data):
         assert "roadsurf.io" not in g[m], f"{m} imports roadsurf.io"
@@ -172,15 +173,18 @@ def test_split_modules_keep_their_import_paths():
     assert old.random_modes is importlib.import_module("roadsurf.randomization").random_modes
     g = _graph(RS)
     assert "roadsurf.surface" not in g["roadsurf.surface_fft"] | g["roadsurf.randomization"]
-    # roadsurf.profiles into fft1d, harmonic and sampled, the same way
+    # the subpackage roadsurf.profiles: fft1d, harmonic, sampled, generate; its face
+    # re-exports their names, and the lower modules do not import the generator
     prof = importlib.import_module("roadsurf.profiles")
     for name in ("AMPLITUDES", "FFT_PAD_CYCLES", "HARMONICS_PER_OCTAVE", "METHODS", "FFTGrid",
                  "Profile", "SampledRoad", "bin_variances", "check_sampling", "fft_grid",
                  "fft_synthesize", "harmonic_bins", "harmonic_synthesize", "profile",
                  "spectral_noise"):
         assert hasattr(prof, name), name
-    low = g["roadsurf.fft1d"] | g["roadsurf.harmonic"] | g["roadsurf.sampled"]
-    assert "roadsurf.profiles" not in low
+    assert prof.fft_grid is importlib.import_module("roadsurf.profiles.fft1d").fft_grid
+    low = (g["roadsurf.profiles.fft1d"] | g["roadsurf.profiles.harmonic"]
+           | g["roadsurf.profiles.sampled"])
+    assert not low & {"roadsurf.profiles", "roadsurf.profiles.generate"}
     # roadsurf.coherence into semi_analytical, closed_forms and estimation
     coh = importlib.import_module("roadsurf.coherence")
     for name in ("CLIP_TOLERANCE", "CoherenceEstimate", "CoherenceFit", "coherence",

@@ -410,7 +410,7 @@ def test_classify_many_seeds(method):
 def test_harmonic_kernel_is_module_level_and_cached_on_disk():
     # was built lazily inside a function (njit applied on first use); now a module-level
     # dispatcher with cache=True, like the surface kernels
-    from roadsurf import harmonic
+    from roadsurf.profiles import harmonic
 
     for kernel in (harmonic._harmonic_table, harmonic._harmonic_blocks):
         assert type(kernel._cache).__name__ == "FunctionCache"

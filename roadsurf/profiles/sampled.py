@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from . import files
-from .checks import check_finite_array
-from .psd import Classification, RoadPSD, classify, estimate_psd, psd_from_dict
+from .. import files
+from ..checks import check_finite_array
+from ..psd import Classification, RoadPSD, classify, estimate_psd, psd_from_dict
 
 __all__ = ["Profile", "SampledRoad"]
 

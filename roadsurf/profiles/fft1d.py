@@ -2,7 +2,7 @@
 the spectral noise and the inverse transform (``method="fft"`` of
 :func:`roadsurf.profile`; reused by :mod:`roadsurf.tracks`).
 
-See :mod:`roadsurf.profiles` for the methods.
+See :mod:`roadsurf.profiles` for the methods and docs/profiles.md.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import scipy.fft
 
-from .checks import check_in, check_positive
-from .psd import RoadPSD
+from ..checks import check_in, check_positive
+from ..psd import RoadPSD
 
 __all__ = ["AMPLITUDES", "FFT_PAD_CYCLES", "FFTGrid", "bin_variances", "check_nyquist_step",
            "check_sampling", "fft_grid", "fft_synthesize", "spectral_noise"]

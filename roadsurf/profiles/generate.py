@@ -1,32 +1,9 @@
-"""One-dimensional random road profiles from a displacement spectrum ``Gd(n)``.
+"""The :func:`profile` generator: a 1D random road profile from a spectrum ``Gd(n)``.
 
-Two generators give statistically equivalent Gaussian-like profiles whose
-ensemble variance equals ``psd.variance()`` and whose ensemble PSD equals
-``psd`` across the band:
-
-``method="fft"`` (default, O(N log N))
-    Spectral synthesis on the frequency grid of a padded FFT period
-    (:func:`fft_grid`, :func:`spectral_noise`, :func:`fft_synthesize`); the
-    profile is the first ``nx`` samples of one period.
-``method="harmonic"``
-    A superposition of cosines with random phases whose frequencies are
-    jittered uniformly inside log-spaced bins over ``[n_min, n_max]``; not
-    periodic, O(N x M) (numba kernel).
-
-Both use EXACT bin variances: bin ``k`` carries ``psd.variance(lo_k, hi_k)``
-(the integral of ``Gd`` over the bin, closed form for the piecewise power
-laws of :mod:`roadsurf.psd`), so the ensemble variance is exact whatever the
-resolution.
-
-The FFT building blocks are public so that multivariate generators (parallel
-wheel tracks, :mod:`roadsurf.tracks`) reuse the same grid and draw order and
-reproduce ``profile(psd, length, dx, seed)`` exactly as their first track.
-
-Layout: the FFT building blocks and the exact bin variances live in
-:mod:`roadsurf.fft1d`, the harmonic method in :mod:`roadsurf.harmonic`, the
-:class:`Profile` type in :mod:`roadsurf.sampled`; this module holds
-:func:`profile` and re-exports their public names (``roadsurf.profiles.X``
-keeps working).
+Two methods (``method="fft"``, the default, on the padded FFT period of
+:mod:`roadsurf.profiles.fft1d`; ``method="harmonic"``, jittered cosines of
+:mod:`roadsurf.profiles.harmonic`) give profiles whose ensemble variance and
+PSD equal the target's, with exact bin variances. See docs/profiles.md.
 """
 
 from __future__ import annotations
@@ -36,40 +13,20 @@ from typing import Any
 
 import numpy as np
 
-from .checks import SeedLike, check_in, check_memory, is_number, profile_bytes, seed_record
+from ..checks import SeedLike, check_in, check_memory, is_number, profile_bytes, seed_record
+from ..psd import RoadPSD
 from .fft1d import (
     AMPLITUDES,
-    FFT_PAD_CYCLES,
-    FFTGrid,
     bin_variances,
     check_sampling,
     fft_grid,
     fft_synthesize,
     spectral_noise,
 )
-from .harmonic import HARMONICS_PER_OCTAVE, harmonic_bins, harmonic_bytes, harmonic_synthesize
-from .psd import RoadPSD
-from .sampled import Profile, SampledRoad
+from .harmonic import harmonic_bins, harmonic_bytes, harmonic_synthesize
+from .sampled import Profile
 
-__all__ = [
-    "AMPLITUDES",
-    "FFT_PAD_CYCLES",
-    "HARMONICS_PER_OCTAVE",
-    "METHODS",
-    "FFTGrid",
-    "Profile",
-    "SampledRoad",
-    "bin_variances",
-    "check_sampling",
-    "check_start",
-    "fft_grid",
-    "fft_synthesize",
-    "harmonic_bins",
-    "harmonic_synthesize",
-    "profile",
-    "spectral_noise",
-    "start_at",
-]
+__all__ = ["METHODS", "check_start", "profile", "start_at"]
 
 #: Generation methods accepted by :func:`profile`.
 METHODS = ("fft", "harmonic")

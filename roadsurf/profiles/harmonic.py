@@ -10,9 +10,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ..progress import Progress, chunk_size
+from ..psd import RoadPSD
 from .fft1d import FFT_PAD_CYCLES
-from .progress import Progress, chunk_size
-from .psd import RoadPSD
 
 __all__ = ["HARMONICS_PER_OCTAVE", "harmonic_bins", "harmonic_bytes", "harmonic_synthesize"]
 
