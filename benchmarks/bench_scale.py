@@ -391,7 +391,7 @@ def bench_fft_first_call(length: float = 10.0, width: float = 2.0, dx: float = 0
     import subprocess
 
     code = ("import time\nimport numba\nimport roadsurf as rs\n"
-            "from roadsurf.surface_fft import clear_plan_cache, fft_plan\n"
+            "from roadsurf.surface.fft import clear_plan_cache, fft_plan\n"
             f"a = (rs.ISO8608('C'), {length!r}, {width!r}, {dx!r})\n"
             "ts = []\n"
             "for clear in (False, True, False):\n"

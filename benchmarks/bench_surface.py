@@ -33,12 +33,12 @@ from roadsurf.surface import (
     DEFAULT_PAD,
     evaluate_modes,
     fft_plan,
-    fft_synthesize,
+    fft_surface,
     random_modes,
     surface,
     surface_at,
 )
-from roadsurf.surface_fft import clear_plan_cache
+from roadsurf.surface.fft import clear_plan_cache
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
 START, END = "<!-- bench_surface:start -->", "<!-- bench_surface:end -->"
@@ -102,7 +102,7 @@ def bench_fft():
     t = time.perf_counter()
     plan = fft_plan(psd, nx, d, width, DEFAULT_PAD)
     t_plan = time.perf_counter() - t
-    s_best, s_med = best(lambda: fft_synthesize(plan, y, np.random.default_rng(1)))
+    s_best, s_med = best(lambda: fft_surface(plan, y, np.random.default_rng(1)))
 
     def cold():
         clear_plan_cache()

@@ -9,10 +9,15 @@ one-sided displacement PSD in m^3; 2D spectra are two-sided in m^4; coherence
 is NOT squared. See the README for the full list.
 
 Note on names: the functions ``surface``, ``coherence``, ``tracks`` and ``iri`` share
-their names with the modules that define them; the functions are bound here
-after the modules are imported, so ``rs.surface(...)`` is always the function
-and ``roadsurf.surface`` as a module is reached with ``import roadsurf.surface``
-or ``from roadsurf.surface import ...``.
+their names with the subpackages or modules that hold them; the functions are
+bound here after those are imported, so ``rs.surface(...)`` is always the
+function and the subpackage ``roadsurf.surface`` is reached with
+``import roadsurf.surface`` or ``from roadsurf.surface import ...`` (its modules
+with ``from roadsurf.surface import fft``: ``import roadsurf.surface.fft as m``
+looks ``fft`` up on the function and fails; the same holds for
+``roadsurf.coherence``). The
+layout (subpackages ``profiles``, ``surface``, ``coherence``, ``io``) is in the
+README's architecture section.
 """
 
 from __future__ import annotations

@@ -11,9 +11,11 @@ Contents
 Scalars and arrays
     :func:`check_positive`, :func:`check_int`, :func:`check_range`,
     :func:`check_finite_array`, :func:`check_in`, :func:`check_hht_alpha`,
+    :func:`check_increasing` (the one message of a non-increasing sequence),
     :func:`is_number` (strings, bytes and bools are not numbers).
 Uniform sampling
-    :data:`UNIFORM_RTOL`, :func:`uniform_step`, :func:`check_uniform`: the ONE
+    :data:`UNIFORM_RTOL`, :func:`uniform_step`, :func:`check_uniform`,
+    :func:`check_uniform_profile`: the ONE
     test of "is x uniformly spaced?" (every sample within ``UNIFORM_RTOL * dx``
     of the uniform grid ``x[0] + i dx``).
 Memory guard
@@ -49,11 +51,13 @@ __all__ = [
     "check_finite_array",
     "check_hht_alpha",
     "check_in",
+    "check_increasing",
     "check_int",
     "check_memory",
     "check_positive",
     "check_range",
     "check_uniform",
+    "check_uniform_profile",
     "format_bytes",
     "is_number",
     "memory_limit",
@@ -291,6 +295,45 @@ def check_hht_alpha(name: str, value: Any) -> float:
 # Uniform sampling
 # ----------------------------------------------------------------------------
 
+def check_increasing(name: str, x: Any, *, unit: str | None = None, hint: str = "") -> np.ndarray:
+    """Return ``x`` as a float array after checking it is strictly increasing.
+
+    The ONE message form of roadsurf for a non-increasing sequence:
+    ``"{name} must be strictly increasing ({unit}); {name}[k] = v follows u{hint}"``,
+    ``k`` the first index with ``x[k] <= x[k-1]``.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name used in the message.
+    x : array_like, shape (n,)
+        Values (finite: check them first with :func:`check_finite_array`).
+    unit : str, optional
+        Unit (and convention) written in parentheses after "increasing", e.g. ``"m"``.
+    hint : str, optional
+        Appended to the message (e.g. ``"; got [...]; sort them"``).
+
+    Returns
+    -------
+    ndarray
+        ``x`` as floats (the same shape).
+
+    Raises
+    ------
+    ValueError
+        If some ``x[k] <= x[k-1]``.
+    """
+    xa = np.asarray(x, dtype=float)
+    bad = np.flatnonzero(np.diff(xa.ravel()) <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        flat = xa.ravel()
+        what = f" ({unit})" if unit else ""
+        raise ValueError(f"{name} must be strictly increasing{what}; {name}[{k}] = "
+                         f"{float(flat[k])!r} follows {float(flat[k - 1])!r}{hint}")
+    return xa
+
+
 def uniform_step(x: Any, rtol: float = UNIFORM_RTOL) -> float | None:
     """The step of a strictly increasing, uniformly spaced ``x``, else None.
 
@@ -342,12 +385,7 @@ def check_uniform(name: str, x: Any, rtol: float = UNIFORM_RTOL) -> float:
     xa = check_finite_array(name, x, ndim=1)
     if xa.size < 2:
         raise ValueError(f"{name} needs at least 2 samples; got {xa.size}")
-    d = np.diff(xa)
-    bad = np.flatnonzero(d <= 0)
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise ValueError(f"{name} must be strictly increasing; {name}[{k}] = "
-                         f"{float(xa[k])!r} follows {float(xa[k - 1])!r}")
+    check_increasing(name, xa)
     step = uniform_step(xa, rtol)
     if step is None:
         dx = (xa[-1] - xa[0]) / (xa.size - 1)
@@ -357,6 +395,36 @@ def check_uniform(name: str, x: Any, rtol: float = UNIFORM_RTOL) -> float:
                          f"x[0] + i dx, dx = {dx:.9g}); {name}[{k}] = {float(xa[k])!r} is "
                          f"{dev[k] / dx:.3g} dx off")
     return step
+
+
+def check_uniform_profile(x: Any, z: Any, min_samples: int = 16) -> tuple[np.ndarray, np.ndarray,
+                                                                          float]:
+    """A profile's ``x`` and ``z`` validated for a spectral estimate, and its mean step.
+
+    ``x`` and ``z`` finite, 1-D, of the same shape, at least ``min_samples``
+    long; ``x`` strictly increasing and uniformly spaced by the rule of
+    :func:`uniform_step` (checked by :func:`check_uniform`).
+
+    Returns
+    -------
+    x, z : ndarray, shape (nx,)
+        As float arrays.
+    dx : float
+        The mean step ``mean(diff(x))``, m.
+
+    Raises
+    ------
+    ValueError
+        Naming the array and the rule broken.
+    """
+    x = check_finite_array("x", x, ndim=1)
+    z = check_finite_array("z", z, ndim=1)
+    if x.shape != z.shape:
+        raise ValueError(f"x and z must have the same shape; got {x.shape} and {z.shape}")
+    if x.size < min_samples:
+        raise ValueError(f"a profile needs at least {min_samples} samples; got {x.size}")
+    check_uniform("x", x)
+    return x, z, float(np.mean(np.diff(x)))
 
 
 # ----------------------------------------------------------------------------

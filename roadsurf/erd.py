@@ -1,64 +1,19 @@
 """ERD files (UMTRI's Engineering Research Division format, read by ProVAL and RoadRuf).
 
 An ERD file holds several equally spaced channels (e.g. the left and right
-elevation profiles) in two parts: a text header, then the numbers, either as
-text in the same file or as binary data in a file beside it with the suffix
-``.bin`` (``road.erd`` + ``road.bin``; ``road.erd.bin`` is also accepted on
-reading).
+elevation profiles): a text header (``ERDFILEV2``, the count line ``NCHAN,
+NPTS, ..., DT, ..., storage``, keyword lines up to ``END``), then the numbers,
+as text in the same file or as binary ``REAL*4``/``REAL*8`` in a ``.bin`` file
+beside it (``road.erd`` + ``road.bin``; ``road.erd.bin`` is also read). Units
+in ``UNITSNAM``/``XUNITS`` are converted to m, ``SCALFACT`` multiplies each
+channel; the roadsurf metadata (spectrum, seed, offsets, column names) is
+stored as JSON in ``HISTORY roadsurf-meta`` lines. Bad files are refused with
+a ``ValueError`` naming the file, the line and the keyword. Round trips are
+exact (``REAL*8`` binary, or text written with ``repr``).
 
-The header as read and written here
------------------------------------
-::
-
-    ERDFILEV2.00
-         2,   4001,     -1,      1,      5,  0.050000000000000003,     -1, TEXT
-    TITLE   roadsurf tracks (ISO 8608 class C)
-    SHORTNAMz0      z1
-    LONGNAMEleft elevation                  right elevation
-    UNITSNAMm       m
-    GENNAME Distance
-    XUNITS  m
-    HISTORY roadsurf-meta 0000 {"columns":["z0_m","z1_m"],...
-    END
-
-* Line 1 starts with ``ERDFILEV2`` (the format identifier).
-* Line 2, comma-separated: field 1 ``NCHAN`` (channels), field 2 ``NPTS``
-  (samples per channel), field 6 ``DT`` (sample interval, in ``XUNITS``),
-  field 8 the storage: empty, ``TEXT`` or a Fortran format such as
-  ``(1P3E15.7)`` for text; ``REAL*4`` or ``REAL*8`` for binary IEEE floats
-  (little-endian), stored sample by sample (all channels of sample 1, then
-  sample 2, ...), as text rows are. Fields 3, 4, 5 and 7 are not used by this
-  reader; the writer puts the values found in LTPP's ERD profile files
-  (``-1, 1, 5`` and ``-1``). This is our reading of the UMTRI description:
-  only the first line, the count/interval fields and the keywords were
-  checked against published files.
-* Keyword lines: an 8-character keyword field, then the value. Per-channel
-  lists use fixed fields of 8 characters (``SHORTNAM``, ``UNITSNAM``,
-  ``SCALFACT``) or 32 (``LONGNAME``); whitespace-separated lists are also
-  accepted. ``TITLE``, ``GENNAME``, ``XUNITS``, ``DATE`` and repeated
-  ``HISTORY`` lines are kept; unknown keywords are kept as text. ``END``
-  closes the header.
-
-Units: ``UNITSNAM`` and ``XUNITS`` in ``m``, ``cm``, ``mm``, ``km``, ``ft``,
-``in`` or ``mi`` (and spelled-out forms) are converted to m; a missing
-``XUNITS`` or ``UNITSNAM`` means metres (recorded in the metadata), an
-unknown unit is refused. ``SCALFACT`` multiplies each channel.
-
-Refused, with ``ValueError`` naming the file, the line and the keyword (or
-``NPTS``): a first line that is not ``ERDFILEV2``, a malformed count line
-(``NCHAN``, ``NPTS`` not positive integers, ``DT`` not a positive number), a
-per-channel keyword whose number of entries is not ``NCHAN``, an unknown
-unit, a header without ``END``, a non-numeric value, and fewer (or more)
-numbers than ``NCHAN x NPTS``.
-
-Round trips: binary ``REAL*8`` in metres is bit-exact; text is written with
-the shortest representation that round-trips (``repr``), so it is exact too
-in metres and to the last digit in other units. The roadsurf metadata
-(spectrum, seed, offsets, the channels' column names) is stored as JSON in
-``HISTORY roadsurf-meta`` lines and restored.
-
-This module depends on numpy only (no other roadsurf module), so
-:mod:`roadsurf.io` can dispatch ``.erd`` to it without an import cycle.
+This module depends on numpy and :mod:`roadsurf.paths` only, so the format
+layer :mod:`roadsurf.files` dispatches ``.erd`` to it. See docs/iri.md (the
+header as read and written, the fields, what is refused).
 """
 
 from __future__ import annotations

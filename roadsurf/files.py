@@ -1,61 +1,23 @@
 """Files: the one module every roadsurf writer and reader goes through.
 
-It sits at the bottom of roadsurf's import graph (numpy, the standard
-library and :mod:`roadsurf.checks`; ``pyopencrg`` only when a ``.crg`` file
-is touched) and knows nothing of the data types: it reads and writes named
-arrays plus JSON metadata. The data classes (:class:`~roadsurf.Profile`,
-:class:`~roadsurf.Tracks`, :class:`~roadsurf.Surface`) map themselves to
-arrays + metadata (``to_dict``/``from_dict``) and call this module in their
-``save``/``load``; :mod:`roadsurf.io`, above the data types, offers the
-typed functions (``read_profile``, ``read_road``, ``write_crg``, ...).
-Nothing here imports a data module, and no data module imports
-:mod:`roadsurf.io`: the dependency graph has no circle
-(``tests/test_imports.py``).
+The format layer at the bottom of roadsurf's import graph (numpy, the standard
+library, :mod:`roadsurf.checks`, :mod:`roadsurf.paths`, :mod:`roadsurf.erd`;
+``pyopencrg`` only when a ``.crg`` file is touched): named arrays plus JSON
+metadata, knowing nothing of the data types. The data classes
+(:class:`~roadsurf.Profile`, :class:`~roadsurf.Tracks`, :class:`~roadsurf.Surface`)
+map themselves to arrays + metadata and call this module in their
+``save``/``load``; :mod:`roadsurf.io`, above the data types, offers
+:func:`~roadsurf.read_road` and the typed functions.
 
-Rules shared by every writer
-----------------------------
-Suffix
-    The format follows the suffix (or an explicit ``fmt=``); an unknown
-    suffix is refused with the formats allowed (:func:`check_suffix`):
-    columns :data:`FORMATS` (``.csv``, ``.npz``, ``.json``, ``.erd``), surfaces
-    :data:`SURFACE_FORMATS` (``.npz``, ``.crg``).
-Atomic
-    Every file is written to a temporary file in the target folder and
-    renamed over the target only when writing succeeded
-    (:func:`atomic_path`): a failed write never leaves a partial file, and
-    an existing file is replaced only by a complete one.
-Readers
-    Errors are ``ValueError`` naming the file and the cause (line and
-    column for CSV); a missing file raises :class:`MissingFileError` (both a
-    ``FileNotFoundError`` and a ``ValueError``). NPZ files are always read
-    without pickle.
-
-File formats
-------------
-CSV (``.csv``)
-    Optional metadata lines first, one per key, ``# key: <JSON value>``; then
-    a header line of column names with their unit (``x_m,z_m`` for a profile,
-    e.g. ``x_m,z0_m,z1_m`` for several tracks); then one row per sample.
-    Numbers are written with the shortest representation that round-trips
-    exactly (``repr``). Comment lines that are not ``key: JSON`` are kept as
-    strings (lines without ``:`` are ignored), so files from other tools load.
-NPZ (``.npz``)
-    One array per column (named like the CSV columns) plus ``__meta__``, the
-    metadata as a JSON string; read without pickle. Surfaces: ``x_m`` (nx,),
-    ``y_m`` (ny,), ``z_m`` (ny, nx) (:func:`write_arrays`).
-JSON (``.json``)
-    ``{"meta": {...}, "columns": {"x_m": [...], "z_m": [...]}}``; also the
-    sidecar metadata format (:func:`write_json` / :func:`read_json`).
-OpenCRG (``.crg``)
-    Through ``pyopencrg`` (extra ``crg``; never hand-written here):
-    :func:`write_crg_grid` / :func:`read_crg_grid`, metadata as JSON in the
-    ``$CT`` comment block.
-
-Validation of columns on reading: the required columns are present, every
-cell is a finite number, every row has as many cells as the header, and the
-abscissa column (``x_m``) is strictly increasing and uniformly spaced (every
-sample within :data:`~roadsurf.checks.UNIFORM_RTOL` ``dx`` of the uniform
-grid, the rule of :func:`roadsurf.checks.uniform_step`).
+Rules shared by every writer and reader: the format follows the suffix (or
+``fmt=``; :func:`check_suffix`): columns :data:`FORMATS` (CSV with ``# key:
+JSON`` metadata lines, NPZ with ``__meta__``, JSON, ERD), surfaces
+:data:`SURFACE_FORMATS` (NPZ, OpenCRG through ``pyopencrg``); every file is
+written atomically (:func:`atomic_path`); errors are ``ValueError`` naming the
+file and the cause (line and column for CSV), a missing file a
+:class:`MissingFileError`; NPZ is read without pickle; the abscissa column is
+strictly increasing and uniform by the rule of :func:`roadsurf.checks.uniform_step`.
+See docs/profiles.md ("Files") and docs/surfaces.md (OpenCRG).
 """
 
 from __future__ import annotations

@@ -1,65 +1,24 @@
 """International Roughness Index (IRI, ASTM E1926), HRI, MRI and IRI <-> spectrum.
 
-The quarter car
----------------
-The IRI is the average rectified suspension slope of the *Golden Car*, a
-quarter car whose parameters are normalised by the sprung mass (ASTM E1926,
-Sayers 1995): tyre stiffness ``k1 = 653 s^-2``, suspension stiffness
-``k2 = 63.3 s^-2``, suspension damping ``c = 6 s^-1``, unsprung/sprung mass
-ratio ``mu = 0.15``, driven at ``V = 80 km/h``::
+The IRI is the mean rectified suspension slope of the Golden Car (a quarter
+car normalised by the sprung mass, ``k1 = 653 s^-2``, ``k2 = 63.3 s^-2``,
+``c = 6 s^-1``, ``mu = 0.15``, at 80 km/h), in m/km, computed as ASTM E1926
+prescribes: the 0.25 m moving-average pre-filter, the 11 m initialisation and
+the exact state-transition recursion (a compiled numba loop, ``cache=True``).
+Per segment the car runs on continuously and each step belongs to the segment
+holding the centre of its slope base.
 
-    zs'' + c (zs' - zu') + k2 (zs - zu) = 0
-    mu zu'' - c (zs' - zu') - k2 (zs - zu) + k1 (zu - zr) = 0
-
-(dots are time derivatives, the road ``zr(x)`` is met at ``x = V t``). The
-system is linear, so its derivative along ``x`` is driven by the road SLOPE;
-the state ``s = (zs/dx, d/dt zs/dx, zu/dx, d/dt zu/dx)`` obeys
-``ds/dt = A s + B u`` with ``u`` the profile slope and the output is the
-relative slope ``r = s[0] - s[2]`` (dimensionless). ``IRI = mean |r|``,
-reported in m/km (``1000 x`` the dimensionless value).
-
-The algorithm (ASTM E1926 section 7 / appendix X2)
---------------------------------------------------
-1. Pre-filter: a moving average over the base length ``B = 0.25 m`` when the
-   sample interval ``dx < 0.25 m`` (``k = max(1, round(B/dx))`` samples);
-   skipped (``k = 1``) when ``dx >= 0.25 m``, as the standard says. The
-   filtered slope is ``u_j = (z[j+k] - z[j]) / (k dx)``, ``j = 0 .. nx-k-1``.
-2. Initialisation: ``s = (s0, 0, s0, 0)`` with ``s0`` the slope of the
-   first 11 m of the profile, ``(z[i11] - z[0]) / (x[i11] - x[0])``,
-   ``i11 = nint(11/dx)`` (the car starts in equilibrium on that grade).
-3. Exact state-transition discretisation of the slope held constant over
-   each step (the filtered profile linear between samples):
-   ``s_{j+1} = ST s_j + PR u_j``, ``ST = expm(A dt)``,
-   ``PR = A^{-1} (ST - I) B``, ``dt = dx / V``.
-4. ``r_j = s_{j+1}[0] - s_{j+1}[2]``; ``IRI = 1000 mean_j |r_j|`` m/km over the
-   ``nx - k`` steps. Per segment, the car runs on continuously (initialised
-   once at the start of the profile) and each step ``j`` belongs to the
-   segment that contains the centre of its slope base, ``x[j] + k dx / 2``.
-
-The recursion is a compiled loop (numba, ``cache=True``): a 100 km profile at
-0.05 m (2 million points) takes a few milliseconds (``benchmarks/bench_iri.py``).
-
-Inputs
-------
-Anything with ``x`` (nx,) and ``z`` (nx,) or (n_tracks, nx) attributes (a
+Inputs: anything with ``x`` (nx,) and ``z`` (nx,) or (n_tracks, nx) (a
 :class:`~roadsurf.profiles.Profile` or :class:`~roadsurf.tracks.Tracks`, by duck
-typing: this module imports no other roadsurf module but the input checks),
-or an array ``z`` with its sample interval ``dx``, or an array with its
-abscissa ``x=``. Non-uniform ``x`` is resampled by linear interpolation onto
-a uniform grid of step ``dx`` (default: the mean step) starting at ``x[0]``,
-the same piecewise-linear profile the standard assumes between samples.
+typing: this module imports only :mod:`roadsurf.checks`), an array ``z`` with
+``dx``, or an array with ``x=``; an ``x`` that is not uniform by the rule of
+:func:`roadsurf.checks.uniform_step` is resampled linearly onto a uniform grid.
 
-IRI <-> spectrum
-----------------
-For a stationary Gaussian profile with one-sided PSD ``Gd(n)`` (m^3), ``r`` is
-a Gaussian process with PSD ``Gr(n) = |Hr(n)|^2 Gd(n)`` where ``|Hr|^2``
-(:func:`slope_gain`) combines the slope filter of step 1 and the quarter
-car's response to slope, and ``E|r| = sigma_r sqrt(2/pi)``; hence
-``E[IRI] = 1000 sqrt(2/pi) sqrt(integral Gr dn)`` (:func:`expected_iri`). The
-spread of one segment's IRI (:func:`iri_std`) follows from the covariance of
-the rectified Gaussian process ``|r|``: for a Gaussian pair with correlation
-``rho``, ``Cov(|X|, |Y|) = sigma^2 (2/pi) (rho asin(rho) + sqrt(1 - rho^2) - 1)``.
-See ``docs/iri.md`` for the approximations and the ISO class <-> IRI table.
+For a Gaussian profile with PSD ``Gd(n)`` the relative slope is Gaussian with
+PSD ``|Hr|^2 Gd`` (:func:`slope_gain`), so ``E[IRI] = 1000 sqrt(2/pi) sigma_r``
+(:func:`expected_iri`), and the rectified process's covariance gives the
+spread of a segment's IRI (:func:`iri_std`). See docs/iri.md (the algorithm
+step by step, the approximations, the ISO class <-> IRI table).
 """
 
 from __future__ import annotations
@@ -73,7 +32,7 @@ import numba
 import numpy as np
 import scipy.linalg
 
-from .checks import check_finite_array, check_positive
+from .checks import check_finite_array, check_increasing, check_positive, uniform_step
 
 __all__ = [
     "BASE_LENGTH",
@@ -202,12 +161,9 @@ def _as_road(road: Any, dx: float | None, x: Any) -> tuple[np.ndarray, np.ndarra
     x = check_finite_array("x", x, ndim=1)
     if x.size != z2.shape[1]:
         raise ValueError(f"x must have one value per sample ({z2.shape[1]}); got {x.size}")
-    d = np.diff(x)
-    if np.any(d <= 0):
-        raise ValueError("x must be strictly increasing (m)")
+    check_increasing("x", x, unit="m")
     step = (x[-1] - x[0]) / (x.size - 1)
-    uniform = np.all(np.abs(d - step) <= 1e-6 * step)
-    if uniform and (dx is None or abs(dx - step) <= 1e-9 * step):
+    if uniform_step(x) is not None and (dx is None or abs(dx - step) <= 1e-9 * step):
         return x, z2, float(step)
     dx = step if dx is None else check_positive("dx", dx)
     xu = x[0] + np.arange(math.floor((x[-1] - x[0]) / dx * (1 + 1e-12)) + 1) * dx

@@ -1,104 +1,24 @@
 """Isotropic 2D spectrum of a road whose every straight line has a given 1D PSD.
 
 For a homogeneous isotropic surface with two-sided 2D spectrum ``S2r(|k|)``
-(m^4, wavenumbers in cycles/m), every straight line has the one-sided PSD
+(m^4, wavenumbers in cycles/m) every straight line has the one-sided PSD
+``Gd(n) = 2 * integral S2r(sqrt(n^2 + m^2)) dm`` (``Gd / 2`` is the Abel
+transform of ``S2r``); the inverse Abel transform gives ``S2r`` from ``Gd``.
 
-    Gd(n) = 2 * integral_{-inf}^{inf} S2r(sqrt(n^2 + m^2)) dm
-          = 4 * integral_n^inf S2r(k) k / sqrt(k^2 - n^2) dk,
-
-i.e. ``Gd / 2`` is the Abel transform of ``S2r``. The inverse Abel transform
-gives the 2D spectrum from the 1D one:
-
-    S2r(k) = -1/(2 pi) * integral_k^inf Gd'(n) / sqrt(n^2 - k^2) dn.
-
-Band limits (the treatment used here)
--------------------------------------
 ISO 8608's ``[n_min, n_max]`` is the band where profiles are REPORTED, not a
-property of the pavement. The 2D spectrum is therefore built from ``Gd``
-CONTINUED past ``n_max`` to an outer wavenumber ``n_outer`` (default
-``DEFAULT_OUTER_FACTOR * n_max = 8 n_max``; the last power-law piece of ``Gd``
-is extended, i.e. the spectrum's own slope at ``n_max``):
+property of the pavement: the 2D spectrum is built from ``Gd`` continued past
+``n_max`` with its own last slope to ``n_outer`` (default
+``DEFAULT_OUTER_FACTOR * n_max = 8 n_max``), zero above, and ``S2r = 0`` below
+``n_min``. Every line then has exactly ``Gd`` on the reporting band, plus a
+leakage below ``n_min`` (:attr:`IsotropicSpectrum.leakage_variance`).
+Generated surfaces (:mod:`roadsurf.surface`) and wheel tracks
+(:mod:`roadsurf.tracks`) are band-limited along x only (``|k1| <= n_max``).
 
-    Gd_ext(n) = Gd(n) on [n_min, n_max],   c_last n^-w_last on (n_max, n_outer),   0 above.
-
-Choice of the outer band (measured, ``tests/test_coherence.py``): the coherence
-of parallel lines differs from the unbounded power law's Matern form
-``M_w(2 pi n b)`` on the reporting band by about ``(n / n_outer)^w J0(2 pi b
-n_outer)``; for ISO spectra and ``b`` in [0.5, 3] m the largest difference is
-0.031 (``n_outer = 2 n_max``), 0.0073 (``4 n_max``) and 0.0012 (``8 n_max``,
-w = 2; 0.0004 for w = 2.5, 0.0034 for w = 1.5). A C3 taper over
-``[n_max, 4 n_max]`` gives 0.0010 but is not a piecewise power law (no closed
-forms below), so the default is the hard outer cut at ``8 n_max``.
-``n_outer = n_max`` gives the 2D spectrum of the hard
-band-limited ``Gd``, with its singular ring at ``n_max`` and a coherence that
-oscillates and returns to 1 at ``n_max``.
-
-``Gd_ext`` jumps at both ends of ``[n_min, n_outer]``.
-
-* The jump DOWN at ``n_outer`` contributes
-  ``+Gd_ext(n_outer-) / (2 pi sqrt(n_outer^2 - k^2))`` for ``k < n_outer``: a
-  positive, integrable inverse-square-root singularity, (n_max/n_outer)^w = 1/64
-  of the former one at ``n_max`` for ISO. ``S2r = 0`` for ``k >= n_outer``.
-* The jump UP at ``n_min`` would contribute a negative term below ``n_min``
-  (no non-negative 2D spectrum has a line PSD that vanishes below ``n_min``).
-  We take the exact inverse transform for ``k >= n_min`` and set ``S2r = 0``
-  for ``k < n_min``. The forward transform at ``n >= n_min`` uses only
-  ``k >= n``, so the line PSD equals ``Gd_ext`` EXACTLY on ``[n_min, n_outer]``
-  (hence ``Gd`` on the reporting band), is 0 above ``n_outer``, and is positive
-  below ``n_min`` (leakage):
-
-      Gd_line(n) = (2/pi) sqrt(n_min^2 - n^2) *
-                   integral_{n_min}^{n_outer} Gd_ext(n') n'
-                                              / ((n'^2 - n^2) sqrt(n'^2 - n_min^2)) dn'
-
-  for ``n < n_min``. The 2D (= any unrestricted line's total) variance is
-
-      V2 = integral_{n_min}^{n_outer} Gd_ext(n) n / sqrt(n^2 - n_min^2) dn,
-
-  larger than the band variance ``integral Gd dn`` by the leakage and by the
-  power above ``n_max`` (:attr:`IsotropicSpectrum.outer_variance`). For a
-  ``w = 2`` power law with ``n_max >> n_min`` the leakage tends to
-  ``pi/2 - 1 = 57 %`` of the band variance, all of it at wavelengths longer
-  than ``1/n_min`` (91 m for ISO's band); see :attr:`IsotropicSpectrum.leakage_variance`.
-
-Lines that must match ISO exactly. Generated surfaces (:mod:`roadsurf.surface`)
-and wheel tracks (:mod:`roadsurf.tracks`) are band-limited along x only: the
-2D spectrum restricted to ``|k1| <= n_max`` (all ``k2``). Every line along x
-then has exactly ``Gd`` on the reporting band (plus the leakage below
-``n_min``, variance :attr:`IsotropicSpectrum.line_variance`), and the
-coherence between such lines is the coherence of the isotropic surface on the
-reporting band.
-
-Closed forms
-------------
-Every supported spectrum is reduced to a piecewise power law
-``Gd = c_i n^-w_i`` on segments ``[a_i, b_i]``, the last one extended to ``n_outer``
-(exact for ISO 8608, two-slope and log-log tabulated spectra; a generic
-:class:`~roadsurf.psd.RoadPSD` subclass is tabulated at 1025 log-spaced points,
-which gives ``S2r`` to about 1e-4 relative: the derivative of the interpolant is
-first-order accurate). Each segment contributes
-
-    w_i c_i / (2 pi) k^-(w_i+1) * integral_{max(a_i,k)/k}^{b_i/k} u^-(w_i+1) / sqrt(u^2 - 1) du
-
-and ``integral u^-q / sqrt(u^2-1) du = 1/2 * integral t^(q/2-1) (1-t)^(-1/2) dt``
-(``t = u^-2``) is an incomplete beta function (scipy ``betainc``); where
-``q <= 0`` (a segment rising faster than ``n^1``) the same integral is done by
-48-point Gauss-Legendre in ``s = acosh(u)`` (smooth integrand). Kinks between
-segments need no extra term (``Gd`` is continuous there). For the unbounded
-power law ``C n^-w`` this gives the exact
-``S2r = C Gamma((w+1)/2) / (2 sqrt(pi) Gamma(w/2)) k^-(w+1)``.
-
-Many pieces (more than :data:`CLOSED_FORM_PIECES`: a tabulated user ``_shape``,
-a long :class:`~roadsurf.psd.TabulatedPSD`): one closed form per piece and
-radius would make every radius cost ~1000 betainc calls (a surface took minutes).
-There, ``n = k cosh t`` turns ``A(k)`` and the inverse Abel transform into
-integrals over ``[0, acosh(n_outer / k)]`` of smooth functions of ``t``, done by
-12-point Gauss-Legendre on panels at most 0.25 wide that end at the kinks where
-the slope changes by at least :data:`KINK_SPLIT` (the same rule as the coherence
-route's panels). Measured against the per-piece closed forms: ``A`` and the
-radial CDF to ~3e-7 relative, ``S2r`` to ~1e-4 (its integrand ``-Gd'`` steps at
-every knot; the tabulation itself gives ``S2r`` to ~1e-4), grid-cell integrals
-to ~1e-6 (``tests/test_isotropic.py``).
+Piecewise power laws use closed forms per segment (incomplete beta
+functions); spectra with more than :data:`CLOSED_FORM_PIECES` pieces use
+Gauss-Legendre panels in ``t = acosh(n / k)`` split at the kinks
+(:data:`KINK_SPLIT`). See docs/coherence.md (section 1: derivation, the outer
+band's choice, the jumps at the band edges, closed forms and their accuracy).
 """
 
 from __future__ import annotations
@@ -112,6 +32,7 @@ from typing import Any
 import numpy as np
 from scipy import integrate, special
 
+from .checks import check_increasing
 from .psd import RoadPSD
 
 __all__ = ["CLOSED_FORM_PIECES", "DEFAULT_OUTER_FACTOR", "KINK_SPLIT", "IsotropicSpectrum",
@@ -602,10 +523,10 @@ def check_edges(k1_edges: Any, k2_edges: Any) -> tuple[np.ndarray, np.ndarray]:
     out = []
     for name, edges in (("k1_edges", k1_edges), ("k2_edges", k2_edges)):
         e = np.asarray(edges, dtype=float)
-        if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)) or np.any(np.diff(e) <= 0):
+        if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)):
             raise ValueError(f"{name} must be a 1-D strictly increasing finite array "
                              f"of >= 2 edges (cycles/m)")
-        out.append(e)
+        out.append(check_increasing(name, e, unit="cycles/m"))
     return out[0], out[1]
 
 

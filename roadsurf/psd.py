@@ -43,7 +43,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy import integrate, signal
 
-from .checks import check_finite_array, check_positive
+from .checks import check_finite_array, check_increasing, check_positive, check_uniform_profile
 
 __all__ = [
     "H_BAND_TOP",
@@ -778,8 +778,9 @@ class TabulatedPSD(RoadPSD):
             raise ValueError(
                 f"n and gd must be 1-D arrays of the same length >= 2; got {n.shape}, {gd.shape}"
             )
-        if np.any(n <= 0) or np.any(np.diff(n) <= 0):
-            raise ValueError("n must be strictly increasing and positive (cycles/m)")
+        check_increasing("n", n, unit="cycles/m")
+        if n[0] <= 0:
+            raise ValueError(f"n must be positive (cycles/m); got n[0] = {float(n[0])!r}")
         if np.any(gd <= 0):
             raise ValueError("gd must be positive (m^3) for log-log interpolation")
         self.n_table = n
@@ -868,24 +869,6 @@ def _tabulated(n: Any, gd: Any, source: str | None = None, **band: Any) -> Tabul
 # Estimation from a profile
 # ----------------------------------------------------------------------------
 
-def _uniform_spacing(x: Any, z: Any) -> tuple[np.ndarray, np.ndarray, float]:
-    x = check_finite_array("x", x, ndim=1)
-    z = check_finite_array("z", z, ndim=1)
-    if x.shape != z.shape:
-        raise ValueError(f"x and z must have the same shape; got {x.shape} and {z.shape}")
-    if x.size < 16:
-        raise ValueError(f"a profile needs at least 16 samples; got {x.size}")
-    d = np.diff(x)
-    if np.any(d <= 0):
-        raise ValueError("x must be strictly increasing (m)")
-    dx = float(np.mean(d))
-    if np.max(np.abs(d - dx)) > 1e-6 * dx + 1e-12:
-        raise ValueError(
-            f"x must be uniformly spaced; spacing varies from {d.min():.6g} to {d.max():.6g} m"
-        )
-    return x, z, dx
-
-
 def estimate_psd(x: Any, z: Any, *, nperseg: int | None = None, window: str = "hann",
                  detrend: str | bool = "linear") -> tuple[np.ndarray, np.ndarray]:
     """Welch estimate of a profile's one-sided displacement PSD.
@@ -912,7 +895,7 @@ def estimate_psd(x: Any, z: Any, *, nperseg: int | None = None, window: str = "h
         One-sided PSD estimate, m^3; ``sum(gd) * dn`` equals the (detrended,
         windowed-average) variance of ``z``.
     """
-    x, z, dx = _uniform_spacing(x, z)
+    x, z, dx = check_uniform_profile(x, z)
     if detrend not in ("linear", "constant", False):
         raise ValueError(f"detrend must be 'linear', 'constant' or False; got {detrend!r}")
     if nperseg is None:

@@ -27,44 +27,15 @@ a :class:`~roadsurf.coherence.CoherenceFit` or any callable ``gamma(n, b)``
     ``b`` a float in m); it must return finite values in ``[-1, 1]`` of shape
     ``(nf,)``.
 
-Multivariate spectral synthesis
-------------------------------
-The tracks share the FFT grid of :func:`roadsurf.profile`
-(:func:`roadsurf.profiles.fft_grid`). At each frequency bin the coherence
-matrix ``R_ij = gamma(n, |y_i - y_j|)`` is factorised as ``R = L L^T`` with
-the first column of ``L`` equal to the first column of ``R`` (so
-``L[0] = (1, 0, ..., 0)``) and the rest a square root of the Schur complement
-``R[1:, 1:] - r r^T`` (Cholesky when it is positive definite, eigen
-decomposition when only semi-definite). The isotropic coherence is that of
-:func:`roadsurf.isotropic_spectrum` with its outer band ``n_outer`` (default
-``8 n_max``): the tracks are synthesised on the profile's FFT bins inside
-``[n_min, n_max]``, i.e. the 2D spectrum band-limited along x only. The complex coefficients are
-``c_i = a(n) sum_j L_ij xi_j`` with ``a(n)`` the bin amplitude and ``xi_j``
-the unit spectral noise of track ``j``; the ensemble cross-PSD is exactly
-``Gd_bin gamma``. A fitted closed form may give an indefinite ``R`` for
-three or more tracks; it is then repaired to the nearest valid correlation
-matrix (eigenvalues clipped at 0, diagonal rescaled to 1) and a
-``RuntimeWarning`` reports the largest change of any ``R_ij``.
-
-Pairing and draw order (a contract)
------------------------------------
-``rng = as_generator(seed)``; ``xi_0 = spectral_noise(rng, nf, amplitudes)``
-FIRST, then ``xi_1, ..., xi_{N-1}`` by one further call each (the
-``"identical"`` option draws only ``xi_0``). Since ``L_00 = 1``, track 0 is
-bit-for-bit ``roadsurf.profile(psd, length, dx, seed=seed).z`` for every
-coherence option, so road descriptions can be compared on paired samples.
-:func:`surface_strip` draws the extra lines' noises after these, so its
-wheel-path rows are the ``"isotropic"`` tracks.
-
-Interpolated isotropic coherence
---------------------------------
-For ``"isotropic"`` the semi-analytical coherence is computed on a table of
-frequencies (log-spaced, refined towards ``n_max``, where the former hard-band
-coherence oscillated in ``sqrt(n_max^2 - n^2)``, split at the kinks of ``Gd``) and
-interpolated to the FFT bins by cubic splines in ``u = sqrt(1 - n/n_max)``-stretched
-coordinates; the interpolation error is below 1e-6 (tested; an overshoot above 1,
-possible where ``gamma -> 1``, is clipped to 1). Tables are cached per
-``(psd, b, n_outer)``.
+The tracks share the FFT grid of :func:`roadsurf.profile`; at each frequency
+bin the coherence matrix ``R_ij = gamma(n, |y_i - y_j|)`` is factorised with
+``L[0] = (1, 0, ..., 0)``, and the noises are drawn track 0 FIRST with exactly
+the calls of :func:`roadsurf.profile` (a contract): track 0 is bit for bit
+``roadsurf.profile(psd, length, dx, seed=seed).z`` under every option, so road
+descriptions compare on paired samples. A fitted closed form that makes ``R``
+indefinite is repaired to the nearest correlation matrix with a
+``RuntimeWarning``. See docs/coherence.md (section 3: factorisation, draw
+order, the interpolated isotropic coherence, :func:`surface_strip`).
 """
 
 from __future__ import annotations
@@ -87,6 +58,7 @@ from .checks import (
     SeedLike,
     check_finite_array,
     check_in,
+    check_increasing,
     check_memory,
     check_positive,
     seed_record,
@@ -155,12 +127,10 @@ class Tracks(SampledRoad):
         if x.size < 2 or y.size < 1:
             raise ValueError(f"Tracks needs at least 2 positions x and 1 offset y; got "
                              f"{x.size} and {y.size}")
-        if np.any(np.diff(x) <= 0):
-            raise ValueError("x must be strictly increasing (m)")
-        if np.any(np.diff(y) <= 0):  # the rule of tracks(offsets) and Scenario's road.y
-            raise ValueError(f"y must be strictly increasing lateral offsets (m, right to "
-                             f"left: positive to the left); got {y.tolist()[:8]}; sort the "
-                             f"rows of z with them")
+        check_increasing("x", x, unit="m")
+        # the rule of tracks(offsets) and Scenario's road.y
+        check_increasing("y", y, unit="m, lateral offsets right to left: positive to the left",
+                         hint=f"; got {y.tolist()[:8]}; sort the rows of z with them")
         if z.ndim != 2 or z.shape != (y.size, x.size):
             raise ValueError(
                 f"Tracks needs x (nx,), y (n_tracks,), z (n_tracks, nx); got x {x.shape}, "
@@ -463,11 +433,10 @@ def _check_offsets(offsets: Any) -> np.ndarray:
     if np.unique(y).size != y.size:
         raise ValueError(f"offsets must be distinct (duplicate lateral positions); got "
                          f"{y.tolist()}")
-    if np.any(np.diff(y) <= 0):
-        # one rule with vbi.Scenario(road=...), which needs increasing road.y: refuse
-        # rather than reorder (row i of z is at offsets[i], as the caller wrote it)
-        raise ValueError(f"offsets must be strictly increasing (m, right to left: positive "
-                         f"to the left); got {y.tolist()}; sort them, e.g. {sorted(y.tolist())}")
+    # one rule with vbi.Scenario(road=...), which needs increasing road.y: refuse
+    # rather than reorder (row i of z is at offsets[i], as the caller wrote it)
+    check_increasing("offsets", y, unit="m, right to left: positive to the left",
+                     hint=f"; got {y.tolist()}; sort them, e.g. {sorted(y.tolist())}")
     return y
 
 

@@ -47,7 +47,7 @@ def test_profile_end_to_end(cwd, capsys):
     assert out.splitlines()[0] == f"class {c.road_class}" == "class C"
     assert f"gd0 {c.gd0:.6g} m^3" in out and f"w {c.w:.4f}" in out
     assert (cwd / "psd.png").stat().st_size > 1000
-    n = rs.io.read_columns(cwd / "psd.csv", x_column="n_cpm")
+    n = rs.files.read_columns(cwd / "psd.csv", x_column="n_cpm")
     np.testing.assert_allclose(n["gd_m3"], ref.estimate_psd()[1], rtol=1e-15)
 
     for kind in ("summary", "profile", "psd"):
@@ -245,13 +245,13 @@ def test_plot_functions():
 
 def test_plot_tracks_file(cwd, capsys):
     p = rs.profile(rs.ISO8608("C"), 60.0, 0.1, seed=1)
-    rs.io.write_columns(cwd / "t.csv", {"x_m": p.x, "z0_m": p.z, "z1_m": -p.z},
+    rs.files.write_columns(cwd / "t.csv", {"x_m": p.x, "z0_m": p.z, "z1_m": -p.z},
                         {"offsets_m": [-0.9, 0.9], "psd": p.psd.to_dict()})
     code, _, err = run(capsys, "plot", "t.csv", "-o", "t.svg")
     assert code == 0, err
     svg = (cwd / "t.svg").read_text()
     assert "2 tracks, ISO 8608 class C" in svg and "y = +0.9 m" in svg
-    rs.io.write_columns(cwd / "h.csv", {"x_m": p.x, "h_m": p.z})
+    rs.files.write_columns(cwd / "h.csv", {"x_m": p.x, "h_m": p.z})
     code, _, err = run(capsys, "plot", "h.csv", "-o", "h.png")
     assert code == 2 and "no height column" in err and not (cwd / "h.png").exists()
 

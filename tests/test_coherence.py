@@ -20,8 +20,8 @@ from roadsurf.coherence import (
     fit_coherence,
     get_model,
 )
+from roadsurf.coherence.semi_analytical import _m_route
 from roadsurf.isotropic import isotropic_spectrum
-from roadsurf.semi_analytical import _m_route
 
 UNBOUNDED = dict(n_min=0.0, n_max=math.inf)
 

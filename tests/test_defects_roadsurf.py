@@ -425,7 +425,7 @@ def test_harmonic_kernel_result_does_not_depend_on_the_chunks(monkeypatch):
 
 
 def test_randomization_grid_does_not_depend_on_the_chunks(monkeypatch):
-    import roadsurf.randomization as rnd
+    from roadsurf.surface import randomization as rnd
 
     psd = rs.ISO8608("C")
     x, y = np.linspace(0.0, 20.0, 401), np.linspace(-1.0, 1.0, 7)

@@ -119,12 +119,15 @@ def test_data_types_below_io_and_plot():
     g = _graph(RS)
     data = {"roadsurf.psd", "roadsurf.profiles", "roadsurf.surface", "roadsurf.tracks",
             "roadsurf.coherence", "roadsurf.isotropic", "roadsurf.files", "roadsurf.checks",
-            "roadsurf.surface_fft", "roadsurf.randomization", "roadsurf.profiles.fft1d",
+            "roadsurf.surface.fft", "roadsurf.surface.randomization",
+            "roadsurf.surface.sampled", "roadsurf.surface.generate", "roadsurf.profiles.fft1d",
             "roadsurf.profiles.harmonic", "roadsurf.profiles.sampled",
-            "roadsurf.profiles.generate", "roadsurf.semi_analytical",
-            "roadsurf.closed_forms", "roadsurf.estimation"}
+            "roadsurf.profiles.generate", "roadsurf.coherence.semi_analytical",
+            "roadsurf.coherence.closed_forms", "roadsurf.coherence.estimation",
+            "roadsurf.coherence.fit"}
     for m in sorted(data):
-        assert "roadsurf.io" not in g[m], f"{m} imports roadsurf.io"
+        assert not {d for d in g[m] if d.split(".")[:2] == ["roadsurf", "io"]}, \
+            f"{m} imports roadsurf.io"
         assert "roadsurf.cli" not in g[m] and "roadsurf.clitools" not in g[m], m
     # the bottom layers: checks, then paths (atomic writes), the ERD format, files
     assert g["roadsurf.files"] <= {"roadsurf.checks", "roadsurf.paths", "roadsurf.erd"}
@@ -159,20 +162,23 @@ def test_vbi_backends_imports_only_public_roadsurf_names(path):
     assert not bad, f"{path.relative_to(ROOT)} uses private roadsurf names: {bad}"
 
 
-def test_split_modules_keep_their_import_paths():
-    # roadsurf.surface was split into surface_fft and randomization: the public names stay
-    # importable from roadsurf.surface, and the generators' layers do not import it back
+def test_subpackages_re_export_their_modules():
+    # the subpackage roadsurf.surface: fft, randomization, sampled, generate; its face
+    # re-exports their names, and the generators' layers do not import it back
     import importlib
 
     old = importlib.import_module("roadsurf.surface")
     for name in ("DEFAULT_MODES", "DEFAULT_PAD", "METHODS", "FFTPlan", "Modes", "Surface",
-                 "cell_variances", "evaluate_modes", "fft_plan", "fft_synthesize",
+                 "cell_variances", "evaluate_modes", "fft_plan", "fft_surface",
                  "random_modes", "surface", "surface_at"):
         assert hasattr(old, name), name
-    assert old.fft_plan is importlib.import_module("roadsurf.surface_fft").fft_plan
-    assert old.random_modes is importlib.import_module("roadsurf.randomization").random_modes
+    assert old.fft_plan is importlib.import_module("roadsurf.surface.fft").fft_plan
+    rnd = importlib.import_module("roadsurf.surface.randomization")
+    assert old.random_modes is rnd.random_modes
     g = _graph(RS)
-    assert "roadsurf.surface" not in g["roadsurf.surface_fft"] | g["roadsurf.randomization"]
+    low = (g["roadsurf.surface.fft"] | g["roadsurf.surface.randomization"]
+           | g["roadsurf.surface.sampled"])
+    assert not low & {"roadsurf.surface", "roadsurf.surface.generate"}
     # the subpackage roadsurf.profiles: fft1d, harmonic, sampled, generate; its face
     # re-exports their names, and the lower modules do not import the generator
     prof = importlib.import_module("roadsurf.profiles")
@@ -185,11 +191,12 @@ def test_split_modules_keep_their_import_paths():
     low = (g["roadsurf.profiles.fft1d"] | g["roadsurf.profiles.harmonic"]
            | g["roadsurf.profiles.sampled"])
     assert not low & {"roadsurf.profiles", "roadsurf.profiles.generate"}
-    # roadsurf.coherence into semi_analytical, closed_forms and estimation
+    # the subpackage roadsurf.coherence: semi_analytical, closed_forms, estimation, fit
     coh = importlib.import_module("roadsurf.coherence")
     for name in ("CLIP_TOLERANCE", "CoherenceEstimate", "CoherenceFit", "coherence",
                  "coherence_models", "cross_psd", "estimate_coherence", "fit_coherence",
                  "get_model", "matern_coherence"):
         assert hasattr(coh, name), name
-    low = g["roadsurf.semi_analytical"] | g["roadsurf.closed_forms"] | g["roadsurf.estimation"]
-    assert "roadsurf.coherence" not in low
+    low = (g["roadsurf.coherence.semi_analytical"] | g["roadsurf.coherence.closed_forms"]
+           | g["roadsurf.coherence.estimation"])
+    assert not low & {"roadsurf.coherence", "roadsurf.coherence.fit"}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import roadsurf as rs
-from roadsurf import io
+from roadsurf import files, io
 from roadsurf.cli import atomic_path, atomic_paths
 from roadsurf.profiles import Profile
 
@@ -49,8 +49,8 @@ def test_multicolumn_tracks_with_offsets(tmp_path):
     meta = {"offsets_m": np.array([-0.915, 0.0, 0.915]), "coherence": "isotropic",
             "n": np.int64(3)}
     for suffix in (".csv", ".npz", ".json"):
-        p = io.write_columns(tmp_path / f"t{suffix}", cols, meta)
-        c = io.read_columns(p, required=["z0_m", "z1_m"])
+        p = files.write_columns(tmp_path / f"t{suffix}", cols, meta)
+        c = files.read_columns(p, required=["z0_m", "z1_m"])
         assert c.names == list(cols)
         for k, v in cols.items():
             assert np.array_equal(c[k], v)
@@ -68,14 +68,14 @@ def test_foreign_csv_without_metadata(tmp_path):
 
 
 def test_json_metadata_sidecar(tmp_path):
-    p = io.write_json(tmp_path / "m.json", {"a": np.float64(1.5), "b": [np.int32(2)]})
-    assert io.read_json(p) == {"a": 1.5, "b": [2]}
+    p = files.write_json(tmp_path / "m.json", {"a": np.float64(1.5), "b": [np.int32(2)]})
+    assert files.read_json(p) == {"a": 1.5, "b": [2]}
     (tmp_path / "bad.json").write_text("{nope")
     with pytest.raises(ValueError, match=r"bad\.json: line 1: invalid JSON"):
-        io.read_json(tmp_path / "bad.json")
+        files.read_json(tmp_path / "bad.json")
     (tmp_path / "list.json").write_text("[1, 2]")
     with pytest.raises(ValueError, match="must contain a JSON object"):
-        io.read_json(tmp_path / "list.json")
+        files.read_json(tmp_path / "list.json")
 
 
 # ----------------------------------------------------------------------------
@@ -109,7 +109,7 @@ def test_bad_files_other_formats(tmp_path):
     with pytest.raises(ValueError, match=r"must be one of \.csv, \.npz, \.json"):
         io.read_profile(tmp_path / "p.txt")
     with pytest.raises(ValueError, match=r"must be one of \.csv, \.npz, \.json"):
-        io.write_columns(tmp_path / "p.xlsx", {"x_m": [0, 1]})
+        files.write_columns(tmp_path / "p.xlsx", {"x_m": [0, 1]})
     f = tmp_path / "p.npz"
     np.savez(f, x_m=np.arange(3.0), z_m=np.ones((3, 2)))
     with pytest.raises(ValueError, match="array 'z_m' must be a 1-D numeric column"):
@@ -124,11 +124,11 @@ def test_bad_files_other_formats(tmp_path):
     with pytest.raises(FileNotFoundError):
         io.read_profile(tmp_path / "missing.csv")
     with pytest.raises(ValueError, match="same length"):
-        io.write_columns(tmp_path / "a.csv", {"x_m": [0, 1], "z_m": [0]})
+        files.write_columns(tmp_path / "a.csv", {"x_m": [0, 1], "z_m": [0]})
     with pytest.raises(ValueError, match="column names must be"):
-        io.write_columns(tmp_path / "a.csv", {"x,m": [0, 1]})
+        files.write_columns(tmp_path / "a.csv", {"x,m": [0, 1]})
     with pytest.raises(ValueError, match="metadata keys"):
-        io.write_columns(tmp_path / "a.csv", {"x_m": [0, 1]}, {"a:b": 1})
+        files.write_columns(tmp_path / "a.csv", {"x_m": [0, 1]}, {"a:b": 1})
 
 
 # ----------------------------------------------------------------------------
@@ -192,7 +192,7 @@ if given is not None:
         # any finite float (subnormals, -0.0, 1e308) survives the CSV text exactly
         x = x0 + np.arange(len(z)) * dx
         f = tmp_path_factory.mktemp("h") / "p.csv"
-        io.write_columns(f, {"x_m": x, "z_m": z}, {"note": "h"})
-        c = io.read_columns(f, required=["z_m"])
+        files.write_columns(f, {"x_m": x, "z_m": z}, {"note": "h"})
+        c = files.read_columns(f, required=["z_m"])
         assert np.array_equal(c["z_m"], np.asarray(z)) and np.array_equal(c["x_m"], x)
         assert np.array_equal(np.signbit(c["z_m"]), np.signbit(z))

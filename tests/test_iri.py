@@ -267,7 +267,7 @@ def test_cli_iri_profile_tracks_and_segments(tmp_path, capsys) -> None:
     assert f"HRI (tracks 0, 1): {rs.hri(t):.4f}" in out
     table = tmp_path / "seg.csv"
     assert main(["iri", str(t_file), "--segment", "100", "-o", str(table)]) == 0
-    c = rs.io.read_columns(table, x_column=None)
+    c = rs.files.read_columns(table, x_column=None)
     np.testing.assert_allclose(c["iri0_m_per_km"], rs.iri(t, segment=100.0).iri[0], rtol=1e-15)
     p_file = tmp_path / "p.csv"
     assert main(["profile", "--iri", "2.0", "--w", "2.5", "--length", "100", "--seed", "2",

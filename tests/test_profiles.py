@@ -33,7 +33,7 @@ import pytest
 from scipy import linalg, signal, special, stats
 
 import roadsurf as rs
-from roadsurf._validation import as_generator
+from roadsurf.checks import as_generator
 from roadsurf.profiles import (
     FFT_PAD_CYCLES,
     Profile,

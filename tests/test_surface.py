@@ -28,7 +28,7 @@ from roadsurf.surface import (
     cell_variances,
     evaluate_modes,
     fft_plan,
-    fft_synthesize,
+    fft_surface,
     random_modes,
     surface,
     surface_at,
@@ -121,7 +121,7 @@ def tracks_ensemble(method, n_real=96, nx=2048, b=B, seed0=100):
     if method == "fft":
         plan = fft_plan(WIDE, nx, DX, float(y[-1] - y[0]), n_outer=HARD)
         for r in range(n_real):
-            out[r] = fft_synthesize(plan, y, np.random.default_rng(seed0 + r))
+            out[r] = fft_surface(plan, y, np.random.default_rng(seed0 + r))
     else:
         x = np.arange(nx) * DX
         for r in range(n_real):
@@ -195,7 +195,7 @@ def test_fft_synthesis_equals_direct_sum_of_its_modes():
     plan = fft_plan(psd, 21, 0.1, 1.0)
     assert 2 * plan.i_max == plan.n_fft  # the Nyquist branch is exercised
     y = np.array([-0.5, 0.1, 0.5])
-    z = fft_synthesize(plan, y, np.random.default_rng(5))
+    z = fft_surface(plan, y, np.random.default_rng(5))
     xi = np.random.default_rng(5).standard_normal((2, 2 * plan.j_max + 1, plan.i_max + 1))
     c = np.sqrt(0.5 * plan.var) * (xi[0] + 1j * xi[1])
     c[: plan.j_max + 1, 0] = 0.0
@@ -567,7 +567,7 @@ def test_surface_at_and_surface_validation():
         Surface(x=np.array([0.0, 2.0, 1.0]), y=np.arange(2.0), z=np.zeros((2, 3)))
     plan = fft_plan(psd, 11, 0.1, 1.0)
     with pytest.raises(ValueError, match="width"):
-        fft_synthesize(plan, np.linspace(-1, 1, 3), np.random.default_rng(0))
+        fft_surface(plan, np.linspace(-1, 1, 3), np.random.default_rng(0))
     m = random_modes(psd, 10, seed=0)
     assert evaluate_modes(m, np.empty(0), np.zeros(2)).shape == (2, 0)
 
@@ -620,7 +620,7 @@ def test_numba_kernels_are_module_level_and_cached_on_disk():
     import subprocess
     import sys
 
-    mod = importlib.import_module("roadsurf.randomization")   # where the kernels live
+    mod = importlib.import_module("roadsurf.surface.randomization")   # where the kernels live
 
     for k in (mod._sum_points, mod._sum_rows, mod._sum_grid):
         assert type(k._cache).__name__ == "FunctionCache"     # NullCache without cache=True
@@ -628,7 +628,7 @@ def test_numba_kernels_are_module_level_and_cached_on_disk():
     evaluate_modes(m, np.arange(4) * 0.1, [0.0, 1.0])          # compiled + saved here
     evaluate_modes(m, np.arange(4) * 0.1, np.arange(4) * 0.1, grid=False)
     code = ("import importlib, numpy as np, roadsurf as rs\n"
-            "mod = importlib.import_module('roadsurf.randomization')\n"
+            "mod = importlib.import_module('roadsurf.surface.randomization')\n"
             "m = mod.random_modes(rs.ISO8608('C'), 8, seed=1)\n"
             "mod.evaluate_modes(m, np.arange(4) * 0.1, [0.0, 1.0])\n"
             "mod.evaluate_modes(m, np.arange(4) * 0.1, np.arange(4) * 0.1, grid=False)\n"

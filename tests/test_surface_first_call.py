@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 import roadsurf as rs
-from roadsurf import randomization, surface_fft
 from roadsurf.isotropic import isotropic_spectrum
-from roadsurf.randomization import evaluate_modes as evaluate
+from roadsurf.surface import fft as surface_fft
+from roadsurf.surface import randomization
+from roadsurf.surface.randomization import evaluate_modes as evaluate
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -121,7 +122,7 @@ def test_fft_surface_unchanged(case):
 
 _LAYER_CHILD = """
 import hashlib, numpy as np, numba, roadsurf as rs
-from roadsurf.randomization import evaluate_modes, random_modes
+from roadsurf.surface.randomization import evaluate_modes, random_modes
 m = random_modes(rs.ISO8608("C"), 64, seed=3)
 x = np.arange(0.0, 60.0, 0.1)
 xn = np.sort(np.random.default_rng(0).uniform(0.0, 60.0, x.size))

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .. import files
-from ..checks import check_finite_array
+from ..checks import check_finite_array, check_increasing
 from ..psd import Classification, RoadPSD, classify, estimate_psd, psd_from_dict
 
 __all__ = ["Profile", "SampledRoad"]
@@ -108,10 +108,7 @@ class Profile(SampledRoad):
             raise ValueError(
                 f"x and z must be 1-D arrays of the same shape; got {x.shape} and {z.shape}"
             )
-        if np.any(np.diff(x) <= 0):
-            k = int(np.flatnonzero(np.diff(x) <= 0)[0]) + 1
-            raise ValueError(f"x must be strictly increasing (m); x[{k}] = {float(x[k])!r} "
-                             f"follows {float(x[k - 1])!r}")
+        check_increasing("x", x, unit="m")
         x.setflags(write=False)
         z.setflags(write=False)
         object.__setattr__(self, "x", x)

@@ -1,7 +1,7 @@
 """FFT synthesis of the 2D road surface: the wavenumber grid, its cell variances
 and the padded transform (``method="fft"`` of :func:`roadsurf.surface`).
 
-See :mod:`roadsurf.surface` for the method, the padding rule and its error bound.
+See docs/surfaces.md for the method, the padding rule and its error bound.
 """
 
 from __future__ import annotations
@@ -14,14 +14,14 @@ from typing import Any
 import numpy as np
 from scipy import fft as sfft
 
-from .checks import check_finite_array, check_positive
-from .isotropic import IsotropicSpectrum, check_edges, isotropic_spectrum, surface_spectrum
-from .psd import RoadPSD
+from ..checks import check_finite_array, check_increasing, check_positive
+from ..isotropic import IsotropicSpectrum, check_edges, isotropic_spectrum, surface_spectrum
+from ..psd import RoadPSD
 
 __all__ = ["DEFAULT_PAD", "FFTPlan", "cell_variances", "check_pad", "clear_plan_cache",
-           "fft_plan", "fft_synthesize"]
+           "fft_plan", "fft_surface"]
 
-#: Default FFT padding, in units of ``1 / n_min`` (see :mod:`roadsurf.surface`).
+#: Default FFT padding, in units of ``1 / n_min`` (see docs/surfaces.md).
 DEFAULT_PAD = 2.0
 _TWO_PI = 2.0 * math.pi
 
@@ -307,7 +307,7 @@ def fft_plan(psd: RoadPSD, nx: int, dx: float, width: float, pad: float = DEFAUL
 
 
 def _coefficients(plan: FFTPlan, rng: np.random.Generator) -> np.ndarray:
-    """The complex cell coefficients of :func:`fft_synthesize` (its draw order),
+    """The complex cell coefficients of :func:`fft_surface` (its draw order),
     ``(2 j_max + 1, i_max + 1)``.
 
     The two planes of ``xi`` are drawn one after the other into one buffer (the same
@@ -327,7 +327,7 @@ def _coefficients(plan: FFTPlan, rng: np.random.Generator) -> np.ndarray:
     return coef
 
 
-def fft_synthesize(plan: FFTPlan, y: Any, rng: np.random.Generator) -> np.ndarray:
+def fft_surface(plan: FFTPlan, y: Any, rng: np.random.Generator) -> np.ndarray:
     """Heights ``(ny, nx)`` at ``x = i dx`` and lateral positions ``y`` (FFT method).
 
     Parameters
@@ -353,8 +353,9 @@ def fft_synthesize(plan: FFTPlan, y: Any, rng: np.random.Generator) -> np.ndarra
     (the other entries of ``xi`` are drawn and unused).
     """
     ya = check_finite_array("y", y, ndim=1)
-    if ya.size == 0 or np.any(np.diff(ya) <= 0):
-        raise ValueError("y must be a non-empty strictly increasing array (m)")
+    if ya.size == 0:
+        raise ValueError("y must be a non-empty strictly increasing array (m); got no position")
+    check_increasing("y", ya, unit="m")
     if ya[-1] - ya[0] > plan.width * (1.0 + 1e-9) + 1e-12:
         raise ValueError(f"y spans {ya[-1] - ya[0]:.6g} m, more than the plan's width "
                          f"{plan.width:.6g} m (its lateral padding would be too small)")

@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
+from ..checks import check_uniform_profile
+
 __all__ = ["CoherenceEstimate", "estimate_coherence"]
 
 
@@ -86,8 +88,6 @@ def estimate_coherence(x: Any, z_left: Any, z_right: Any, *, nperseg: int | None
         Profiles of different lengths, non-uniform or non-increasing ``x``,
         fewer than 16 samples, a bad ``nperseg`` or ``confidence``.
     """
-    from .psd import _uniform_spacing
-
     zl = np.asarray(z_left, dtype=float)
     zr = np.asarray(z_right, dtype=float)
     xa = np.asarray(x, dtype=float)
@@ -96,8 +96,8 @@ def estimate_coherence(x: Any, z_left: Any, z_right: Any, *, nperseg: int | None
             f"x, z_left and z_right must be 1-D with the same length (same spacing); got "
             f"shapes {xa.shape}, {zl.shape}, {zr.shape}"
         )
-    _, zl, dx = _uniform_spacing(xa, zl)
-    _, zr, _ = _uniform_spacing(xa, zr)
+    _, zl, dx = check_uniform_profile(xa, zl)
+    _, zr, _ = check_uniform_profile(xa, zr)
     if not (0.0 < confidence < 1.0):
         raise ValueError(f"confidence must be in (0, 1); got {confidence!r}")
     if nperseg is None:

@@ -1,7 +1,7 @@
 """Semi-analytical cross-PSD and coherence of parallel lines of an isotropic road
 surface (:func:`cross_psd`, :func:`coherence`, the Matern closed form).
 
-See :mod:`roadsurf.coherence` for the derivation and the accuracy.
+See docs/coherence.md for the derivation and the accuracy.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 from scipy import integrate, special
 
-from .isotropic import IsotropicSpectrum, isotropic_spectrum
-from .psd import RoadPSD
+from ..isotropic import IsotropicSpectrum, isotropic_spectrum
+from ..psd import RoadPSD
 
 __all__ = ["as_frequencies", "as_separations", "coherence", "cross_psd", "matern_coherence"]
 

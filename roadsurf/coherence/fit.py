@@ -1,66 +1,12 @@
-"""Cross-PSD and coherence between parallel lines of an isotropic road surface.
+"""Closed-form coherence fits: :class:`CoherenceFit` and :func:`fit_coherence`.
 
-Two parallel straight lines a lateral distance ``b`` (m) apart on a
-homogeneous isotropic surface with radial 2D spectrum ``S2r`` (m^4, see
-:mod:`roadsurf.isotropic`) have the real cross-PSD (one-sided, m^3)
-
-    S12(n, b) = 2 * integral_{-inf}^{inf} S2r(sqrt(n^2 + m^2)) cos(2 pi m b) dm
-
-and the coherence ``gamma(n, b) = S12 / Gd`` (real, NOT squared,
-``gamma(n, 0) = 1``).
-
-The 2D spectrum is that of :func:`roadsurf.isotropic_spectrum`: ``Gd``
-continued past the reporting band to ``n_outer`` (default ``8 n_max``). The
-lines compared are lines along x of a surface band-limited to
-``|k1| <= n_max`` (generated surfaces and tracks): ``S12`` and ``gamma`` are
-given on the reporting band ``[n_min, n_max]`` (0 / NaN above it), and there
-they are those of the isotropic surface.
-
-Semi-analytical route (used for band-limited spectra)
------------------------------------------------------
-Inserting the inverse Abel transform of ``S2r`` (including the edge
-singularity at ``n_outer``) and swapping the integrals, the inner ``m``
-integral is ``(pi/2) J0(2 pi b sqrt(n'^2 - n^2))``; an integration by parts
-then removes every singularity:
-
-    S12(n, b) = Gd(n) - 2 pi b * integral_0^S Gd_ext(sqrt(n^2 + s^2)) J1(2 pi b s) ds,
-    S = sqrt(n_outer^2 - n^2)
-
-for ``n_min <= n <= n_max`` (only ``Gd_ext`` itself, no derivative, no singular
-kernel). With ``s = n sinh t`` the integrand is
-``Gd_ext(n cosh t) n cosh t J1(2 pi b n sinh t)``: smooth between the kinks of
-``Gd``. It is integrated by composite Gauss-Legendre (16 nodes per panel,
-panels at most half an oscillation of J1 and 0.5 wide in ``t``, split at the
-kinks); the error estimate is the difference with a 10-node rule on the same
-panels (the 16-node rule is far more accurate than that estimate).
-
-For ``n_outer = inf`` and ``Gd`` a single power law above ``n`` the result is
-the exact Matern / Bessel-K coherence
-
-    gamma = 2**(1 - w/2) / Gamma(w/2) * x**(w/2) * K_{w/2}(x),  x = 2 pi n b.
-
-With the default outer band the coherence of an ISO spectrum differs from it by
-less than 0.0012 on the reporting band for ``b`` in [0.5, 3] m (about
-``(n / n_outer)^w J0(2 pi b n_outer)``; tested): it decays to 0 and does not
-return to 1 at ``n_max``. ``n_outer = n_max`` gives the former hard-band
-coherence (oscillating in ``2 pi b sqrt(n_max^2 - n^2)``, negative in the top
-octave, 1 at ``n_max``).
-
-``method="quad"`` instead integrates the defining ``m`` integral with QUADPACK
-(``quad(weight="cos")``, QAWF on the infinite range); the tests use it as an
-independent reference.
-
-Closed-form models and fits
----------------------------
-:func:`coherence_models` lists lmfit models of ``gamma(x)``, ``x = 2 pi n b``;
-:func:`fit_coherence` fits one to the semi-analytical coherence (or to a
-measured pair of profiles, :func:`estimate_coherence`) and returns a
-:class:`CoherenceFit`.
-
-Layout: the semi-analytical route lives in :mod:`roadsurf.semi_analytical`,
-the closed-form models in :mod:`roadsurf.closed_forms`, the estimate from a
-measured pair in :mod:`roadsurf.estimation`; this module holds the fits and
-re-exports their public names (``roadsurf.coherence.X`` keeps working).
+:func:`fit_coherence` fits one of the lmfit models of
+:func:`~roadsurf.coherence.closed_forms.coherence_models` (``gamma(x)``,
+``x = 2 pi n b``) to the semi-analytical coherence of a spectrum
+(:func:`~roadsurf.coherence.semi_analytical.coherence`) or to a measured pair
+of profiles (:func:`~roadsurf.coherence.estimation.estimate_coherence`) and
+returns a :class:`CoherenceFit` (parameters, standard errors, report; JSON
+round trip). See docs/coherence.md.
 """
 
 from __future__ import annotations
@@ -75,33 +21,14 @@ from typing import Any
 import lmfit
 import numpy as np
 
-from .checks import check_finite_array, is_number
-from .closed_forms import ModelSpec, coherence_models, get_model, model_spec
+from ..checks import check_finite_array, check_increasing, is_number
+from ..files import read_json
+from ..psd import RoadPSD
+from .closed_forms import coherence_models, get_model, model_spec
 from .estimation import CoherenceEstimate, estimate_coherence
-from .files import read_json
-from .psd import RoadPSD
-from .semi_analytical import (
-    as_frequencies,
-    as_separations,
-    coherence,
-    cross_psd,
-    matern_coherence,
-)
+from .semi_analytical import as_frequencies, as_separations, coherence
 
-__all__ = [
-    "CLIP_TOLERANCE",
-    "CoherenceEstimate",
-    "CoherenceFit",
-    "ModelSpec",
-    "coherence",
-    "coherence_models",
-    "cross_psd",
-    "estimate_coherence",
-    "fit_coherence",
-    "get_model",
-    "matern_coherence",
-    "model_spec",
-]
+__all__ = ["CLIP_TOLERANCE", "CoherenceFit", "fit_coherence"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,7 +216,7 @@ class CoherenceFit:
 
     def plot(self, ax: Any = None) -> Any:
         """Fitted model vs target coherence, one curve per separation (matplotlib Axes)."""
-        from .plot import plot_coherence_fit
+        from ..plot import plot_coherence_fit
 
         return plot_coherence_fit(self, ax=ax)
 
@@ -420,9 +347,7 @@ def _check_fit_n(n: Any, need: int, what: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ValueError(f"n must contain finite spatial frequencies > 0 (cycles/m); got "
                          f"{arr[:5].tolist()}")
-    if np.any(np.diff(arr) <= 0):
-        raise ValueError(f"n must be strictly increasing (cycles/m); got {arr[:5].tolist()}")
-    return arr
+    return check_increasing("n", arr, unit="cycles/m")
 
 
 #: Model-reweighting passes of a measured fit (w moves < 1e-3 after 2).

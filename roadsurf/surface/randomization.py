@@ -2,7 +2,7 @@
 evaluated at any points (:func:`surface_at`, ``method="randomization"`` of
 :func:`roadsurf.surface`).
 
-See :mod:`roadsurf.surface` for the strata, the band limit along x and the
+See docs/surfaces.md for the strata, the band limit along x and the
 draw order. Numba kernels at module level with ``cache=True``.
 """
 
@@ -15,10 +15,17 @@ from typing import Any
 import numpy as np
 from numba import njit, prange
 
-from .checks import SeedLike, check_finite_array, check_memory, seed_record, surface_at_bytes
-from .isotropic import IsotropicSpectrum, surface_spectrum
-from .progress import Progress, chunk_size
-from .psd import RoadPSD
+from ..checks import (
+    SeedLike,
+    check_finite_array,
+    check_memory,
+    seed_record,
+    surface_at_bytes,
+    uniform_step,
+)
+from ..isotropic import IsotropicSpectrum, surface_spectrum
+from ..progress import Progress, chunk_size
+from ..psd import RoadPSD
 
 __all__ = ["DEFAULT_MODES", "Modes", "check_modes", "evaluate_modes", "random_modes",
            "surface_at"]
@@ -230,25 +237,6 @@ def _sum_grid(x, y, k1, k2, a, b, out):  # pragma: no cover - compiled
             out[r, i] = s
 
 
-def _uniform_step(x: np.ndarray, rtol: float = 1e-9) -> float | None:
-    """The step of a uniformly spaced increasing ``x`` (within ``rtol * dx``), else None.
-
-    Checked in chunks, so that long roads need no temporary of the size of ``x``.
-    """
-    if x.size < 2:
-        return None
-    dx = float((x[-1] - x[0]) / (x.size - 1))
-    if not dx > 0:
-        return None
-    ch = 1 << 16
-    for i0 in range(0, x.size, ch):
-        i1 = min(x.size, i0 + ch)
-        ref = x[0] + np.arange(i0, i1) * dx
-        if np.max(np.abs(x[i0:i1] - ref)) > rtol * dx:
-            return None
-    return dx
-
-
 def _kernel_array(a: Any) -> np.ndarray:
     """``a`` as the one array type the kernels are compiled for: float64, C-contiguous,
     writeable (a copy only if needed; same values).
@@ -322,7 +310,7 @@ def _grid_in_chunks(xa: np.ndarray, ya: np.ndarray, args: tuple[np.ndarray, ...]
     (the kernels' parallel loops are over rows and blocks of one row), so the
     result does not depend on the chunks.
     """
-    dx = _uniform_step(xa)
+    dx = uniform_step(xa)  # the row kernel evaluates at x[0] + i dx (the one uniform rule)
     xk = _kernel_array(xa)
     per_row = xa.size * args[0].size * (8.0 if dx is not None else 30.0)
     step = chunk_size(per_row)

@@ -1,0 +1,114 @@
+"""Any road file back as its type (:func:`read_road`), and profiles by name.
+
+:func:`read_road` reads every file roadsurf writes (profile and tracks columns
+in CSV, NPZ, JSON or ERD; NPZ and OpenCRG surfaces) and returns a
+:class:`~roadsurf.Profile`, :class:`~roadsurf.Tracks` or :class:`~roadsurf.Surface`.
+The format work is done by :mod:`roadsurf.files` below the data types; this
+module sits above them. See docs/profiles.md.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from ..files import (
+    FORMATS,
+    SURFACE_FORMATS,
+    check_input_path,
+    check_suffix,
+    npz_names,
+    read_columns,
+)
+from ..profiles import Profile
+from ..surface import Surface
+from ..tracks import Tracks
+
+__all__ = ["ROAD_FORMATS", "read_profile", "read_road", "write_profile"]
+
+#: Every suffix :func:`read_road` reads.
+ROAD_FORMATS = tuple(dict.fromkeys(FORMATS + SURFACE_FORMATS))
+
+
+# ----------------------------------------------------------------------------
+# Profiles
+# ----------------------------------------------------------------------------
+
+def write_profile(path: str | os.PathLike[str], profile: Profile, *,
+                  fmt: str | None = None) -> Path:
+    """Write a :class:`~roadsurf.Profile` (columns ``x_m,z_m`` + its metadata); see
+    :meth:`Profile.save`."""
+    if not isinstance(profile, Profile):
+        raise ValueError(f"profile must be a roadsurf Profile; got {type(profile).__name__}")
+    return profile.save(path, fmt=fmt)
+
+
+def read_profile(path: str | os.PathLike[str], *, fmt: str | None = None) -> Profile:
+    """Read a profile (``x_m,z_m`` columns; metadata restores psd, method, seed).
+
+    Raises
+    ------
+    ValueError
+        See :func:`roadsurf.files.read_columns`; also if the file has fewer than 2 rows.
+    """
+    return Profile.load(path, fmt=fmt)
+
+
+# ----------------------------------------------------------------------------
+# Any road file
+# ----------------------------------------------------------------------------
+
+def read_road(path: str | os.PathLike[str], *, offsets: Any = None,
+              fmt: str | None = None) -> Profile | Tracks | Surface:
+    """Read any road file roadsurf writes and return its type.
+
+    ======================================  ==========================
+    content                                 returns
+    ======================================  ==========================
+    columns ``x_m, z_m`` (CSV, NPZ, JSON)   :class:`~roadsurf.Profile`
+    columns ``x_m, z0_m, z1_m, ...``        :class:`~roadsurf.Tracks`
+    arrays ``x_m, y_m, z_m`` (NPZ)          :class:`~roadsurf.Surface`
+    OpenCRG (``.crg``)                      :class:`~roadsurf.Surface`
+    ======================================  ==========================
+
+    Parameters
+    ----------
+    path : path-like
+        ``.csv``, ``.npz``, ``.json`` or ``.crg`` (other suffixes are refused).
+    offsets : array_like, optional
+        Track offsets (m) for a tracks file without ``offsets_m`` metadata.
+    fmt : str, optional
+        Format overriding the suffix.
+
+    Raises
+    ------
+    ValueError
+        Naming the file and the cause: unknown suffix, a file that is not of
+        its suffix's format (e.g. a CSV text named ``.npz``), missing columns,
+        bad values.
+    MissingFileError
+        If the file does not exist (also a ``ValueError``).
+
+    Examples
+    --------
+    >>> import roadsurf as rs                                  # doctest: +SKIP
+    >>> rs.read_road("tracks.csv")                             # doctest: +SKIP
+    Tracks(n_tracks=2, ...)
+    """
+    kind = check_suffix(path, ROAD_FORMATS, fmt=fmt)
+    p = check_input_path(path)
+    if kind == ".crg":
+        return Surface.load(p, fmt=kind)
+    if kind == ".npz":
+        names = npz_names(p)
+        if {"y_m", "z_m"} <= set(names) and "z0_m" not in names:
+            return Surface.load(p, fmt=kind)
+    c = read_columns(p, fmt=kind)
+    if "z0_m" in c.columns:
+        return Tracks.from_columns(c, offsets)
+    if "z_m" in c.columns:
+        return Profile.from_columns(c)
+    raise ValueError(f"{p}: not a road file: expected columns x_m,z_m (profile), "
+                     f"x_m,z0_m,z1_m,... (tracks) or NPZ arrays x_m,y_m,z_m (surface); found "
+                     f"{', '.join(c.names)}")
