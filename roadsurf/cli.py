@@ -1,8 +1,8 @@
 """The ``roadsurf`` console script (``python -m roadsurf.cli``).
 
 The command framework (:func:`~roadsurf.clitools.build_main`, also used by
-``vbi``) lives in :mod:`roadsurf.clitools`; the atomic-output helpers in
-:mod:`roadsurf.files`. Both are re-exported here for old imports.
+``vbi``) lives in :mod:`roadsurf.clitools`, the atomic-output helpers in
+:mod:`roadsurf.paths`; the subcommands in :mod:`roadsurf.commands`.
 """
 
 from __future__ import annotations
@@ -10,20 +10,10 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Sequence
 
-from .clitools import CLIError, build_main, build_parser, discover_commands
-from .files import atomic_path, atomic_paths, check_output_path
+from .clitools import build_main
 from .progress import enable_for_cli
 
-__all__ = [
-    "CLIError",
-    "atomic_path",
-    "atomic_paths",
-    "build_main",
-    "build_parser",
-    "check_output_path",
-    "discover_commands",
-    "main",
-]
+__all__ = ["main"]
 
 
 def _describe() -> str:

@@ -18,7 +18,7 @@ stderr, ``prog: error: <message>``, with exit status 2 and no traceback; so is
 an argument-parsing error (also one raised by an option's own action). Ctrl-C
 prints ``prog: interrupted`` and returns 130; a closed output pipe (``... |
 head``) ends the command quietly (status 141). Output files are written through
-:func:`roadsurf.files.atomic_path` (a temporary file in the same folder,
+:func:`roadsurf.paths.atomic_path` (a temporary file in the same folder,
 renamed over the target only when writing succeeded), so a failed command
 leaves no partial file behind. Warnings raised while a command runs are
 printed as ONE line each, ``prog: warning: <message>`` (no source line).

@@ -32,30 +32,16 @@ from typing import Any
 
 import numpy as np
 
-from .checks import UNIFORM_RTOL, is_number, uniform_step
+from .checks import is_number, uniform_step
 from .erd import read_erd_columns, write_erd_columns
-from .paths import (
-    MissingFileError,
-    atomic_path,
-    atomic_paths,
-    check_input_path,
-    check_output_path,
-    check_suffix,
-)
+from .paths import atomic_path, check_input_path, check_output_path, check_suffix
 
 __all__ = [
     "CRG_FORMATS",
     "CRG_NAN_MODES",
     "FORMATS",
     "SURFACE_FORMATS",
-    "UNIFORM_RTOL",
     "Columns",
-    "MissingFileError",
-    "atomic_path",
-    "atomic_paths",
-    "check_input_path",
-    "check_output_path",
-    "check_suffix",
     "fill_crg_nan",
     "npz_names",
     "read_arrays",

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from .files import atomic_path
 from .isotropic import isotropic_spectrum
+from .paths import atomic_path
 from .psd import ISO_BAND, ISO_N0, RoadPSD, iso_class_label
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -128,7 +128,7 @@ def save_figure(fig: Figure, path: Any, dpi: int = 150) -> None:
     """Save ``fig`` to ``path`` (format from the suffix) with the Agg renderer, atomically.
 
     Written to a temporary file in the same folder and renamed (as every roadsurf
-    writer, :func:`roadsurf.files.atomic_path`): a failed render leaves no partial file.
+    writer, :func:`roadsurf.paths.atomic_path`): a failed render leaves no partial file.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 

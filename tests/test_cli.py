@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import roadsurf as rs
-from roadsurf.cli import build_main, main
+from roadsurf.cli import main
+from roadsurf.clitools import build_main
 
 
 def run(capsys, *argv):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import roadsurf as rs
-from roadsurf import checks, files
+from roadsurf import checks, files, paths
 from roadsurf.isotropic import outer_band
 
 PSD = rs.ISO8608("C")
@@ -71,7 +71,7 @@ def test_read_road_errors_name_file_and_cause(tmp_path, prof):
     with pytest.raises(ValueError, match=r"p\.txt': the file format .* must be one of "
                                          r"\.csv, \.npz, \.json, \.erd, \.crg; got '\.txt'"):
         rs.read_road(tmp_path / "p.txt")
-    with pytest.raises(files.MissingFileError, match=r"none\.csv' does not exist") as info:
+    with pytest.raises(paths.MissingFileError, match=r"none\.csv' does not exist") as info:
         rs.read_road(tmp_path / "none.csv")
     assert isinstance(info.value, FileNotFoundError) and isinstance(info.value, ValueError)
     other = files.write_columns(tmp_path / "psd.csv", {"x_m": [0.0, 1.0], "gd_m3": [1.0, 2.0]})

@@ -135,8 +135,42 @@ def test_data_types_below_io_and_plot():
     assert g["roadsurf.paths"] == set()
     assert g["roadsurf.checks"] == set()
     # plots take data: plot imports spectra only, never the data modules
-    assert g["roadsurf.plot"] <= {"roadsurf.psd", "roadsurf.isotropic", "roadsurf.files"}, \
+    assert g["roadsurf.plot"] <= {"roadsurf.psd", "roadsurf.isotropic", "roadsurf.paths"}, \
         g["roadsurf.plot"]
+
+
+def _top_level_names(tree: ast.Module) -> tuple[list[str], set[str], dict[str, str]]:
+    """``(__all__, names defined here, imported name -> source module)`` of a module."""
+    public: list[str] = []
+    defined: set[str] = set()
+    imported: dict[str, str] = {}
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            defined.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for t in targets:
+                if isinstance(t, ast.Name):
+                    defined.add(t.id)
+                    if t.id == "__all__":
+                        public = list(ast.literal_eval(node.value))
+        elif isinstance(node, ast.ImportFrom):
+            for a in node.names:
+                imported[a.asname or a.name] = "." * node.level + (node.module or "")
+    return public, defined, imported
+
+
+@pytest.mark.parametrize("path", sorted(RS.rglob("*.py")), ids=lambda p: str(p.relative_to(RS)))
+def test_each_public_name_has_one_home(path):
+    # a module's __all__ lists only what it defines (no re-export: one home per name);
+    # a subpackage's face (__init__) re-exports only its own modules' names
+    public, defined, imported = _top_level_names(ast.parse(path.read_text(encoding="utf-8")))
+    if path.name != "__init__.py":
+        assert not [n for n in public if n not in defined], path
+    elif path.parent != RS:
+        own = [n for n in public if imported.get(n, "").startswith(".")
+               and not imported[n].startswith("..")]
+        assert own == public, f"{path}: names not from its own modules: {set(public) - set(own)}"
 
 
 def _is_private(name: str) -> bool:

@@ -10,7 +10,7 @@ import pytest
 
 import roadsurf as rs
 from roadsurf import files, io
-from roadsurf.cli import atomic_path, atomic_paths
+from roadsurf.paths import atomic_path, atomic_paths
 from roadsurf.profiles import Profile
 
 

@@ -2,7 +2,7 @@
 
 Subcommands live in :mod:`vbi_backends.commands` (one module each); the
 framework (discovery, one-line errors with exit status 2, atomic output) is
-:func:`roadsurf.cli.build_main`.
+:func:`roadsurf.clitools.build_main`.
 """
 
 from __future__ import annotations

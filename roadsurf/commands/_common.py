@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..clitools import NEGATIVE_NUMBER
-from ..files import check_output_path, check_suffix
+from ..paths import check_output_path, check_suffix
 from ..psd import ISO8608, ISO_BAND, RoadPSD
 
 __all__ = ["NEGATIVE_LIST", "add_float_list", "add_spectrum_arguments", "check_outputs",
@@ -103,7 +103,7 @@ def check_plot_path(plot: Path, name: str = "--plot") -> None:
 
 def check_outputs(output: Path | None, plot: Path | None, formats: Iterable[str]) -> None:
     """Validate output paths before any work: folders writable, ``output`` suffix one of
-    ``formats`` (e.g. ``(".csv", ".npz")``, :func:`roadsurf.files.check_suffix`), ``plot``
+    ``formats`` (e.g. ``(".csv", ".npz")``, :func:`roadsurf.paths.check_suffix`), ``plot``
     with a figure suffix, the two distinct."""
     formats = tuple(formats)
     if output is not None:

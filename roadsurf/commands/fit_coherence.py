@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..coherence import coherence_models, fit_coherence
-from ..files import atomic_paths, check_output_path, check_suffix, read_columns
+from ..files import read_columns
+from ..paths import atomic_paths, check_output_path, check_suffix
 from ..psd import psd_from_dict
 from ._common import (
     NEGATIVE_LIST,

@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import FORMATS, atomic_path, read_columns, write_columns
+from ..files import FORMATS, read_columns, write_columns
 from ..iri import hri, iri, mri
+from ..paths import atomic_path
 from ..psd import RoadPSD
 
 NAME = "iri"

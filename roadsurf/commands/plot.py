@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..files import atomic_path, read_columns
+from ..files import read_columns
+from ..paths import atomic_path
 from ..profiles import Profile
 from ._common import check_plot_path
 

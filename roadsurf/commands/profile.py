@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..files import FORMATS, atomic_paths
+from ..files import FORMATS
+from ..paths import atomic_paths
 from ..profiles import AMPLITUDES, METHODS, Profile, profile
 from ..psd import ISO8608, iso_class_label
 from ._common import add_spectrum_arguments, check_outputs, spectrum_from_args

@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import FORMATS, atomic_paths, write_columns
+from ..files import FORMATS, write_columns
 from ..io import ROAD_FORMATS, read_road
+from ..paths import atomic_paths
 from ..profiles import Profile
 from ..psd import ISO_BAND, iso_class_label
 from ..tracks import Tracks

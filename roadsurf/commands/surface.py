@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import CRG_FORMATS, SURFACE_FORMATS, atomic_paths
+from ..files import CRG_FORMATS, SURFACE_FORMATS
 from ..isotropic import isotropic_spectrum
+from ..paths import atomic_paths
 from ..psd import ISO8608, iso_class_label
 from ..surface import DEFAULT_MODES, DEFAULT_PAD, METHODS, Surface, surface
 from ._common import (

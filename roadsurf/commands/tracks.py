@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..coherence import CoherenceFit
-from ..files import FORMATS, atomic_paths
+from ..files import FORMATS
+from ..paths import atomic_paths
 from ..profiles import AMPLITUDES
 from ..tracks import COHERENCE_OPTIONS, tracks
 from ._common import (

@@ -16,11 +16,10 @@ from typing import Any
 from ..files import (
     FORMATS,
     SURFACE_FORMATS,
-    check_input_path,
-    check_suffix,
     npz_names,
     read_columns,
 )
+from ..paths import check_input_path, check_suffix
 from ..profiles import Profile
 from ..surface import Surface
 from ..tracks import Tracks

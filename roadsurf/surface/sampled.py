@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import files
 from ..checks import check_finite_array, check_increasing
+from ..paths import check_suffix
 from ..profiles import Profile, SampledRoad
 from ..psd import RoadPSD, psd_from_dict
 
@@ -193,7 +194,7 @@ class Surface(SampledRoad):
         ValueError
             Unknown suffix, ``crg_format`` with ``.npz``, unwritable path.
         """
-        kind = files.check_suffix(path, files.SURFACE_FORMATS, fmt=fmt)
+        kind = check_suffix(path, files.SURFACE_FORMATS, fmt=fmt)
         if kind == ".crg":
             return files.write_crg_grid(path, self.x, self.y, self.z, self.to_dict(),
                                         fmt="KRBI" if crg_format is None else crg_format)
@@ -212,7 +213,7 @@ class Surface(SampledRoad):
         ValueError
             Unknown suffix, missing arrays, inconsistent shapes; naming the file.
         """
-        kind = files.check_suffix(path, files.SURFACE_FORMATS, fmt=fmt)
+        kind = check_suffix(path, files.SURFACE_FORMATS, fmt=fmt)
         if kind == ".crg":
             x, y, z, meta = files.read_crg_grid(path)
         else:

@@ -98,7 +98,7 @@ def _element_tags(text: str | None) -> list[int] | None:
 
 def _check_forces(args: argparse.Namespace, sc, backend: str, options: dict) -> dict:
     """Check the ``--forces`` request before the run; the backend options it needs."""
-    from roadsurf.files import check_output_path
+    from roadsurf.paths import check_output_path
     from vbi_backends.section_forces import FORCE_BACKENDS, check_elements, has_section_forces
 
     if args.forces is None:
@@ -124,7 +124,7 @@ def _check_forces(args: argparse.Namespace, sc, backend: str, options: dict) -> 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from roadsurf.files import atomic_path, check_output_path
+    from roadsurf.paths import atomic_path, check_output_path
     from vbi_backends import simulate
     from vbi_backends.scenario_io import load_scenario
     from vbi_backends.section_forces import peaks, section_forces

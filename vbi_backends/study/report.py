@@ -68,7 +68,7 @@ class OutputWriter:
         Unchanged content is not rewritten. An edited file is kept and ``data``
         goes to ``<stem>.new<suffix>`` unless ``overwrite``.
         """
-        from roadsurf.files import atomic_path
+        from roadsurf.paths import atomic_path
 
         target = self.folder / rel
         digest = hashlib.sha256(data).hexdigest()

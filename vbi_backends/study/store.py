@@ -317,7 +317,7 @@ class StudyStore:
     def _write_history(self, task: Task, histories: dict[str, Any]) -> str:
         import numpy as np
 
-        from roadsurf.files import atomic_path
+        from roadsurf.paths import atomic_path
 
         folder = self.folder / "histories"
         folder.mkdir(exist_ok=True)

@@ -338,7 +338,7 @@ def csv_text(header: Sequence[str], body: Sequence[Sequence[Any]]) -> str:
 def write_csv(path: str | os.PathLike[str], header: Sequence[str],
               body: Sequence[Sequence[Any]]) -> None:
     """Write a table as CSV (see :func:`csv_text`), atomically."""
-    from roadsurf.files import atomic_path
+    from roadsurf.paths import atomic_path
 
     with atomic_path(path) as tmp:
         tmp.write_bytes(csv_text(header, body).encode("utf-8"))
