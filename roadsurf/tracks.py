@@ -79,8 +79,7 @@ from .profiles import (
 )
 from .psd import RoadPSD, psd_from_dict
 
-__all__ = ["COHERENCE_OPTIONS", "Tracks", "read_tracks", "surface_strip", "tracks",
-           "write_tracks"]
+__all__ = ["COHERENCE_OPTIONS", "Tracks", "surface_strip", "tracks"]
 
 #: Named coherence options of :func:`tracks`.
 COHERENCE_OPTIONS = ("isotropic", "identical", "independent", "surface")
@@ -304,21 +303,6 @@ class Tracks(SampledRoad):
     def __repr__(self) -> str:
         return (f"Tracks(n_tracks={self.n_tracks}, nx={self.nx}, dx={self.dx:.6g} m, "
                 f"y={self.y.tolist()}, coherence={self.coherence!r})")
-
-
-# ----------------------------------------------------------------------------
-# File I/O: aliases kept for old imports (the format work is in roadsurf.files;
-# roadsurf.io exports these same functions)
-# ----------------------------------------------------------------------------
-
-def write_tracks(path: str | Path, t: Tracks, *, fmt: str | None = None) -> Path:
-    """Write tracks: :meth:`Tracks.save` (columns ``x_m, z0_m, ...``; ``# offsets_m: [...]``)."""
-    return t.save(path, fmt=fmt)
-
-
-def read_tracks(path: str | Path, *, offsets: Any = None, fmt: str | None = None) -> Tracks:
-    """Read tracks: :meth:`Tracks.load` (``offsets`` when the file has no ``offsets_m``)."""
-    return Tracks.load(path, offsets=offsets, fmt=fmt)
 
 
 # ----------------------------------------------------------------------------

@@ -430,7 +430,7 @@ def test_cli_fit_one_separation_then_tracks(tmp_path):
                          "--length", "100", "-o", str(out)], capture_output=True, text=True,
                         env=env)
     assert r2.returncode == 0, r2.stderr
-    from roadsurf.tracks import read_tracks
+    from roadsurf.io import read_tracks
 
     t = read_tracks(out)
     assert t.coherence == "fit:bessel" and t.z.shape == (2, 2001)  # the default model

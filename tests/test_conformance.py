@@ -24,6 +24,7 @@ from scipy import integrate, special
 
 import roadsurf as rs
 from roadsurf.coherence import CoherenceFit
+from roadsurf.io import read_tracks
 from roadsurf.isotropic import isotropic_spectrum
 from roadsurf.profiles import (
     bin_variances,
@@ -32,7 +33,7 @@ from roadsurf.profiles import (
     harmonic_bins,
     spectral_noise,
 )
-from roadsurf.tracks import _iso_on_bins, read_tracks
+from roadsurf.tracks import _iso_on_bins
 
 N_MIN, N_MAX = 0.05, 1.0
 LENGTH, DX = 40.0, 0.25

@@ -196,3 +196,13 @@ if given is not None:
         c = files.read_columns(f, required=["z_m"])
         assert np.array_equal(c["z_m"], np.asarray(z)) and np.array_equal(c["x_m"], x)
         assert np.array_equal(np.signbit(c["z_m"]), np.signbit(z))
+
+
+def test_typed_writers_refuse_another_type(tmp_path):
+    p = rs.profile(rs.ISO8608("C"), 10.0, 0.05, seed=1)
+    with pytest.raises(ValueError, match="t must be roadsurf Tracks; got Profile"):
+        io.write_tracks(tmp_path / "t.csv", p)
+    with pytest.raises(ValueError, match="profile must be a roadsurf Profile; got Tracks"):
+        io.write_profile(tmp_path / "p.csv", rs.tracks(rs.ISO8608("C"), [0.0], 10.0, 0.05,
+                                                      seed=1))
+    assert not list(tmp_path.iterdir())  # nothing written

@@ -20,8 +20,8 @@ from hypothesis import strategies as st
 
 import roadsurf as rs
 from roadsurf.coherence import CoherenceFit
+from roadsurf.io import read_tracks
 from roadsurf.profiles import fft_grid
-from roadsurf.tracks import read_tracks
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow,

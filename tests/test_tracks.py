@@ -11,8 +11,9 @@ from scipy import signal
 
 import roadsurf as rs
 from roadsurf.coherence import coherence, fit_coherence
+from roadsurf.io import read_tracks, write_tracks
 from roadsurf.profiles import fft_grid
-from roadsurf.tracks import Tracks, _iso_on_bins, read_tracks, tracks, write_tracks
+from roadsurf.tracks import Tracks, _iso_on_bins, tracks
 
 PSD = rs.ISO8608("C")
 OFF = [-0.915, 0.915]

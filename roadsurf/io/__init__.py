@@ -1,6 +1,7 @@
 """Road data by name, above the data types: :func:`read_road` and typed readers/writers.
 
-:func:`read_road` (:mod:`~roadsurf.io.road`) reads any file roadsurf writes and
+:func:`read_road` (:mod:`~roadsurf.io.road`, with the typed profile and tracks
+functions) reads any file roadsurf writes and
 returns its type; :mod:`~roadsurf.io.crg` reads and writes surfaces (OpenCRG,
 NPZ). The data types save and load themselves through the format layer
 :mod:`roadsurf.files` (with :mod:`roadsurf.erd`, :mod:`roadsurf.paths`), which
@@ -10,7 +11,7 @@ sits below them; nothing below imports this package. See docs/profiles.md.
 from __future__ import annotations
 
 from .crg import read_crg, read_surface, write_crg, write_surface
-from .road import ROAD_FORMATS, read_profile, read_road, write_profile
+from .road import ROAD_FORMATS, read_profile, read_road, read_tracks, write_profile, write_tracks
 
 __all__ = [
     "ROAD_FORMATS",
@@ -18,7 +19,9 @@ __all__ = [
     "read_profile",
     "read_road",
     "read_surface",
+    "read_tracks",
     "write_crg",
     "write_profile",
     "write_surface",
+    "write_tracks",
 ]

@@ -1,4 +1,4 @@
-"""Any road file back as its type (:func:`read_road`), and profiles by name.
+"""Any road file back as its type (:func:`read_road`), and profiles and tracks by name.
 
 :func:`read_road` reads every file roadsurf writes (profile and tracks columns
 in CSV, NPZ, JSON or ERD; NPZ and OpenCRG surfaces) and returns a
@@ -24,7 +24,8 @@ from ..profiles import Profile
 from ..surface import Surface
 from ..tracks import Tracks
 
-__all__ = ["ROAD_FORMATS", "read_profile", "read_road", "write_profile"]
+__all__ = ["ROAD_FORMATS", "read_profile", "read_road", "read_tracks", "write_profile",
+           "write_tracks"]
 
 #: Every suffix :func:`read_road` reads.
 ROAD_FORMATS = tuple(dict.fromkeys(FORMATS + SURFACE_FORMATS))
@@ -52,6 +53,23 @@ def read_profile(path: str | os.PathLike[str], *, fmt: str | None = None) -> Pro
         See :func:`roadsurf.files.read_columns`; also if the file has fewer than 2 rows.
     """
     return Profile.load(path, fmt=fmt)
+
+
+# ----------------------------------------------------------------------------
+# Tracks
+# ----------------------------------------------------------------------------
+
+def write_tracks(path: str | os.PathLike[str], t: Tracks, *, fmt: str | None = None) -> Path:
+    """Write tracks: :meth:`Tracks.save` (columns ``x_m, z0_m, ...``; ``# offsets_m: [...]``)."""
+    if not isinstance(t, Tracks):
+        raise ValueError(f"t must be roadsurf Tracks; got {type(t).__name__}")
+    return t.save(path, fmt=fmt)
+
+
+def read_tracks(path: str | os.PathLike[str], *, offsets: Any = None,
+                fmt: str | None = None) -> Tracks:
+    """Read tracks: :meth:`Tracks.load` (``offsets`` when the file has no ``offsets_m``)."""
+    return Tracks.load(path, offsets=offsets, fmt=fmt)
 
 
 # ----------------------------------------------------------------------------
