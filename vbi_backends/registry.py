@@ -48,6 +48,7 @@ from roadsurf.checks import check_finite_array
 from roadsurf.files import read_json
 
 from . import bridges, vehicles
+from .plan import ROAD_MARGIN, road_length, wheel_paths  # their home: vbi_backends.plan
 from .scenario import Bump, JointGap, JointStep, SettlementDip, SpeedProfile
 
 __all__ = [
@@ -145,8 +146,6 @@ VEHICLE_TYPES: tuple[str, ...] = ("h20_44", "half_car", "hs20_44", "load", "movi
 ROAD_SPECTRUM_KEYS: tuple[str, ...] = (
     "class", "gd0", "iri", "w", "n0", "n_min", "n_max", "psd")
 
-#: Road length beyond the lead vehicle's front axle at the end of the run, m.
-ROAD_MARGIN = 2.0
 
 #: Slowest vehicle speed a scenario or study file accepts, m/s (0.36 km/h: slower
 #: crossings are quasi-static; use ``Bridge.static`` influence lines instead).
@@ -552,46 +551,6 @@ def road_coherence(description: Any, base_dir: str | os.PathLike[str] | None = N
     except ValueError as exc:
         why = str(exc).removeprefix(f"{p}: ")  # the key at fault and what is allowed
         raise ValueError(f"{where}: {str(p)!r} is not a coherence fit file ({why})") from None
-
-
-def wheel_paths(vehicle: Any, lane_offset: float) -> np.ndarray:
-    """Distinct lateral paths (m, ascending) where the wheels of ``vehicle`` read the road.
-
-    A wheel reads the road at ``lane_offset + wheel_road_y`` (the positions it
-    averages: both sides of a lumped planar axle), or at its contact point.
-    """
-    ys: list[float] = []
-    for j, road_y in enumerate(vehicle.wheel_road_y):
-        pts = road_y if len(road_y) else (vehicle.wheel_y[j],)
-        ys.extend(lane_offset + float(y) for y in pts)
-    return np.unique(np.round(np.asarray(ys), 12))
-
-
-def road_length(deck_end: float, placements: Sequence[tuple[float, float, float]],
-                extra_time: float = 0.0) -> float:
-    """Length of a generated road, m: to the lead front axle at the end of the run + margin.
-
-    The run ends ``extra_time`` after the rearmost wheel of the last vehicle
-    leaves the deck (road x = ``deck_end``).
-
-    Parameters
-    ----------
-    deck_end : float
-        Road coordinate of the end of the deck, m (``approach + bridge length``).
-    placements : sequence of (length, start, speed)
-        Per vehicle: its length (m), the road x of its rearmost wheel at t = 0 (m)
-        and its speed (m/s). With one common speed and no ``extra_time`` the
-        length does not depend on the speed:
-        ``deck_end + max(start + length) - min(start) + ROAD_MARGIN``.
-    extra_time : float
-        Simulated time after the last wheel leaves the deck, s.
-    """
-    speeds = {float(v) for _, _, v in placements}
-    if len(speeds) == 1 and extra_time == 0.0:
-        front = max(s + L for L, s, _ in placements) - min(s for _, s, _ in placements)
-        return deck_end + front + ROAD_MARGIN
-    t_end = max((deck_end - s) / v for _, s, v in placements) + extra_time
-    return max(s + L + v * t_end for L, s, v in placements) + ROAD_MARGIN
 
 
 def read_road_file(path: str | os.PathLike[str], where: str = "[road] file") -> Any:

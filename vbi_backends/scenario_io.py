@@ -61,8 +61,8 @@ Every relative path (road file, vehicle file, coherence fit file, bridge matrix
 files) resolves against the folder of the scenario file. Bridges, vehicles,
 spectra and road descriptions are built by :mod:`vbi_backends.registry`, the
 same layer as study files use (same key names). A generated road has one track
-per wheel path (:func:`vbi_backends.registry.wheel_paths`) and the length of
-:func:`vbi_backends.registry.road_length`.
+per wheel path and the length of the run's road need
+(:func:`vbi_backends.plan.road_need`, :func:`vbi_backends.plan.generated_road_end`).
 
 A missing or misspelt key raises ``ValueError`` naming the key (and the file).
 """
@@ -80,6 +80,7 @@ import roadsurf as rs
 from roadsurf.checks import check_finite_array, check_positive
 
 from . import registry
+from .plan import generated_road_end, road_need
 from .resources import check_crossing, check_road
 from .scenario import Scenario, VehiclePass, run_in_approach
 
@@ -217,17 +218,13 @@ def _generate_road(spec: dict[str, Any], base: Path, bridge: Any, passes: list, 
     if "approach" not in settings:  # a rough road: the run-in rule, as studies do
         smooth = Scenario(bridge=bridge, passes=passes, bumps=bumps, name=name,
                           approach=run_in_approach(smooth.passes), **settings)
-    x0, _ = smooth.road_extent()
-    if x0 < 0:
+    need = road_need(smooth)
+    if need.x0 < 0:
         raise ValueError(f"{where}: generated roads start at x = 0; a pass (with half its "
-                         f"tyre patch) starts at {x0:g} m")
+                         f"tyre patch) starts at {need.x0:g} m")
     dx = check_positive(f"{where} dx (m)", spec.get("dx", 0.05))
-    length = registry.road_length(smooth.deck_end,
-                                  [(p.vehicle.length, p.start, p.speed) for p in smooth.passes],
-                                  smooth.extra_time)
-    length = max(length, smooth.road_extent()[1] + registry.ROAD_MARGIN)  # -x, variable v
-    paths = np.unique(np.concatenate([registry.wheel_paths(p.vehicle, p.lane_offset)
-                                      for p in smooth.passes]))
+    length = generated_road_end(smooth, need)
+    paths = np.asarray(need.paths)
     offsets = paths.tolist() if spec.get("offsets") is None else \
         _check_offsets(spec["offsets"], paths, f"{where} offsets")
     try:
