@@ -44,6 +44,7 @@ from typing import IO, Any
 
 from roadsurf.checks import format_bytes
 
+from . import plan
 from .definition import Study, StudyError, Task, load_study
 from .store import StudyStore, TaskOutcome
 
@@ -156,10 +157,10 @@ def cell_key(study: Study, task: Task) -> tuple[Any, ...]:
     tuple
         ``(speed index, backend index, *vehicle/lane indices, sample or None)``: the
         sample only with ``[traffic]``, whose vehicles are drawn per sample. Tasks with
-        equal keys can run as one batch (:func:`execute_batch`).
+        equal keys can run as one batch (:func:`execute_batch`;
+        :func:`vbi_backends.study.plan.cell_key`).
     """
-    idx = tuple(task.index)
-    return (idx[1], idx[3], *idx[4:], task.sample if study.traffic else None)
+    return plan.cell_key(study, task)
 
 
 def _execute_cell(task_fn: TaskFn, cell_fn: Callable[..., Any], study: Study,

@@ -65,17 +65,40 @@ from typing import Any
 import numpy as np
 
 from .. import registry
-from ..registry import wheel_paths
 from ..resources import lru_lookup
-from ..scenario import run_in_approach
 from .definition import (
-    PLACEMENT_KEYS,
     Study,
     StudyError,
     Task,
     fit_model,
     is_fit_description,
     road_psd,
+)
+from .plan import (  # noqa: F401  (APPROACH_BOUND ... ROAD_RUN_OUT: the study's road frame)
+    APPROACH_BOUND,
+    DEFAULT_DX,
+    ROAD_LEAD,
+    ROAD_MARGIN,
+    ROAD_RUN_OUT,
+    CellPlan,
+    RoadPlan,
+    _passes,
+    build_bridge,
+    build_vehicle,
+    build_vehicles,
+    cell_plan,
+    check_road_frame,
+    frame_approach,
+    plan_scenario,
+    road_frame,
+    road_length,
+    road_paths,
+    road_plan,
+    start_shift,
+    study_approach,
+    task_study,
+    variants,
+    wheel_paths,
 )
 
 __all__ = ["build_bridge", "build_vehicle", "build_vehicles", "check_models",
@@ -84,23 +107,6 @@ __all__ = ["build_bridge", "build_vehicle", "build_vehicles", "check_models",
            "run_simulation", "run_simulations", "scenario_for", "start_shift",
            "study_approach", "task_output", "track_separations", "wheel_paths"]
 
-#: Road length beyond the front axle's last position, m (constant: pairing).
-ROAD_MARGIN = registry.ROAD_MARGIN
-DEFAULT_DX = 0.05
-#: The frame of every generated road (descriptions other than the measured ones): it
-#: starts :data:`ROAD_LEAD` m before the road origin (room for half a tyre patch behind
-#: the rearmost wheel at ``x = 0``), the deck starts at :func:`frame_approach` (``[road]
-#: approach``, default :data:`APPROACH_BOUND`) and the road ends :data:`ROAD_RUN_OUT` m
-#: beyond the deck end. It depends on the bridge and ``[road]`` only, so a sample's road
-#: is the same whatever the vehicles, lanes and speeds (:func:`road_for`); a run that
-#: needs more is refused (:func:`check_road_frame`).
-ROAD_LEAD = 1.0
-#: Default road coordinate of the deck start, m: above the run-in of every library
-#: vehicle at 40 m/s (``flm4_lorry3``: 322 m).
-APPROACH_BOUND = 400.0
-#: Road beyond the deck end, m: a vehicle's length plus :data:`ROAD_MARGIN`, or an
-#: opposing vehicle's start and run-in, or a platoon, must fit.
-ROAD_RUN_OUT = 400.0
 #: Lateral spacing of the surface lines under a tyre patch ("surface" description), m.
 SURFACE_DY = 0.05
 #: Generated roads kept per process by :func:`road_for` (a study's samples x descriptions
@@ -110,323 +116,6 @@ ROAD_CACHE_SIZE = 256
 ROAD_CACHE_BYTES = 128 * 2**20
 _ROADS: dict[tuple[Any, ...], Any] = {}
 
-
-@functools.lru_cache(maxsize=8)
-def _bridge_cached(spec: str, base_dir: str) -> Any:
-    import vbi_backends as vbi
-
-    try:
-        br = registry.build_bridge(json.loads(spec)["table"], base_dir or None, "[bridge]")
-    except ValueError as exc:
-        raise StudyError(str(exc)) from None
-    if not isinstance(br, vbi.bridges.Bridge):
-        raise StudyError(f"[bridge] type {json.loads(spec)['table']['type']!r} does not "
-                         "build a Bridge")
-    return br
-
-
-def build_bridge(study: Study) -> Any:
-    """The study's bridge (cached per process; do not modify it)."""
-    return _bridge_cached(_key(study.bridge, study.base_dir), study.base_dir)
-
-
-def _key(table: dict[str, Any], base_dir: str) -> str:
-    try:
-        return registry.table_digest(table, base_dir or None)
-    except ValueError as exc:
-        raise StudyError(str(exc)) from None
-
-
-@functools.lru_cache(maxsize=8)
-def _vehicle_cached(spec: str, label: str, base_dir: str) -> Any:
-    from ..traffic import scale_vehicle
-
-    d = json.loads(spec)["table"]
-    weight = d.get("gross_weight")
-    for k in PLACEMENT_KEYS:
-        d.pop(k, None)
-    try:
-        veh = registry.build_vehicle(d, base_dir or None, label)
-        return veh if weight is None else scale_vehicle(veh, float(weight))
-    except ValueError as exc:
-        raise StudyError(str(exc)) from None
-
-
-def build_vehicles(study: Study) -> list[tuple[Any, float, float]]:
-    """The study's vehicles as ``(vehicle, lane_offset, start)`` (m), cached per process."""
-    out = []
-    for i, tab in enumerate(study.vehicles):
-        label = "[vehicle]" if len(study.vehicles) == 1 else f"vehicles[{i}]"
-        veh = _vehicle_cached(_key(tab, study.base_dir), label, study.base_dir)
-        out.append((veh, float(tab.get("lane_offset", 0.0)), float(tab.get("start", 0.0))))
-    return out
-
-
-def build_vehicle(study: Study) -> tuple[Any, float]:
-    """The first vehicle of the study and its lane offset (m)."""
-    veh, lane, _ = build_vehicles(study)[0]
-    return veh, lane
-
-
-def _passes(study: Study, speed: float, shift: float, deck_end: float) -> list[Any]:
-    """The study's :class:`~vbi_backends.VehiclePass` list at ``speed`` (m/s).
-
-    A +x vehicle's rearmost wheel starts at ``start + shift`` (m); an opposing one
-    (``direction = -1``) at ``deck_end + length + start + speed * t_settle`` (its own
-    run-in beyond the deck exit, :meth:`Vehicle.settling_time`); ``speed_profile`` starts
-    at ``speed`` (:func:`registry.build_speed_profile`).
-    """
-    import vbi_backends as vbi
-    from vbi_backends.scenario import RUN_IN_TOLERANCE
-
-    out = []
-    for i, (tab, (veh, lane, start)) in enumerate(zip(study.vehicles, build_vehicles(study))):
-        label = "[vehicle]" if len(study.vehicles) == 1 else f"vehicles[{i}]"
-        direction = int(tab.get("direction", 1))
-        if direction > 0:
-            x0 = start + shift
-        else:
-            ts = veh.settling_time(RUN_IN_TOLERANCE)
-            x0 = deck_end + veh.length + start + (speed * ts if math.isfinite(ts) else 0.0)
-        prof = None
-        if "speed_profile" in tab:
-            prof = registry.build_speed_profile(tab["speed_profile"], f"{label} speed_profile",
-                                                speed)
-        try:
-            out.append(vbi.VehiclePass(veh, speed, lane, x0, direction=direction,
-                                       profile=prof, cg_height=tab.get("cg_height")))
-        except ValueError as exc:
-            raise StudyError(str(exc)) from None
-    return out
-
-
-def _smooth_scenario(study: Study, bridge: Any, approach: float) -> Any:
-    """A smooth-road Scenario of the study's passes at its top speed (for the geometry)."""
-    import vbi_backends as vbi
-
-    passes = _passes(study, max(study.speeds), 0.0, approach + bridge.length)
-    return vbi.Scenario(bridge=bridge, passes=passes, approach=approach, **study.scenario)
-
-
-def _run_in(study: Study, speed: float) -> float:
-    """The Scenario's run-in rule (:func:`vbi_backends.scenario.run_in_approach`, m)
-    for the study's vehicles at ``speed`` (opposing vehicles do not count)."""
-    return run_in_approach(_passes(study, speed, 0.0, 0.0))
-
-
-def task_study(study: Study, task: Task, *, tyre: bool = True) -> Study:
-    """The study restricted to the vehicles of ``task`` (:meth:`Study.vehicle_tables`:
-    its ``[grid] vehicles`` entry, shifted by its lane offset) and, unless ``tyre`` is
-    false, to its tyre model (``[grid] tyres``: as ``[scenario] tyre_patch``); ``study``
-    itself when the grid has none of these dimensions. The road frame and the approach
-    come from the FULL study's ``[road]`` and bridge; the road's wheel paths from this
-    restriction with every tyre model (:func:`road_for`: one road per sample for every
-    tyre model, the margins of the widest patch)."""
-    if tyre and study.tyres:     # (a task without a tyre label: the first tyre model)
-        study = _with_tyre(study, task.tyre)
-    if study.traffic:
-        return dataclasses.replace(study, vehicles=traffic_tables(study, task.sample),
-                                   traffic={})
-    if not study.has_vehicle_grid:
-        return study
-    return dataclasses.replace(study, vehicles=study.vehicle_tables(task), vehicle_sets=(),
-                               lane_offsets=(), vehicle_groups={}, reference_vehicle="",
-                               reference_lane=None)
-
-
-def _with_tyre(study: Study, tyre: str) -> Study:
-    """``study`` with the one tyre model labelled ``tyre`` (of ``[grid] tyres``) as its
-    ``[scenario] tyre_patch`` and no tyre dimension."""
-    value = study.tyre_patch(Task((0, 0, 0, 0, 0), 0, study.speeds[0],
-                                  study.descriptions[0], study.backends[0], tyre=tyre))
-    return dataclasses.replace(study, scenario={**study.scenario, "tyre_patch": value},
-                               tyres=(), reference_tyre="")
-
-
-def variants(study: Study, sample: int | None = None) -> list[Study]:
-    """One :func:`task_study` per tyre model x vehicle entry x lane offset of the grid
-    (``[study]`` without those dimensions); with ``[traffic]`` the platoon of ``sample``
-    (default 0: the geometry of a traffic study is that of each sample's own vehicles)."""
-    if study.tyres:     # one variant per tyre model (each then per vehicle and lane)
-        return [v for tyre in study.tyre_axis for v in variants(_with_tyre(study, tyre),
-                                                                 sample)]
-    if study.traffic:
-        return [task_study(study, Task((sample or 0, 0, 0, 0), sample or 0, study.speeds[0],
-                                       study.descriptions[0], study.backends[0]))]
-    if not study.has_vehicle_grid:
-        return [study]
-    return [task_study(study, Task((0, 0, 0, 0, 0, 0), 0, study.speeds[0],
-                                   study.descriptions[0], study.backends[0], name, lane))
-            for name in study.vehicle_axis for lane in study.lane_axis]
-
-
-def traffic_tables(study: Study, sample: int) -> tuple[dict[str, Any], ...]:
-    """The vehicle tables of ``sample`` of a ``[traffic]`` study: its platoon
-    (:func:`vbi_backends.traffic.platoon`: types, gross weights and gaps drawn from
-    ``SeedSequence(seed, spawn_key=(sample, 1))``, the last vehicle at start 0) in the
-    traffic's lane."""
-    return _traffic_cached(json.dumps(study.traffic, sort_keys=True), study.base_dir,
-                           study.seed, int(sample))
-
-
-@functools.lru_cache(maxsize=64)
-def _traffic_cached(spec: str, base_dir: str, seed: int, sample: int
-                    ) -> tuple[dict[str, Any], ...]:
-    from ..traffic import Traffic, vehicle_table
-
-    try:
-        tr = Traffic.from_dict(json.loads(spec), base_dir or None, "[traffic]")
-        drawn = tr.draw(seed, sample)
-        lengths = [registry.build_vehicle(vehicle_table(d.vehicle), base_dir or None,
-                                          f"[traffic] {d.vehicle}").length for d in drawn]
-    except ValueError as exc:
-        raise StudyError(str(exc)) from None
-    starts = [0.0] * len(drawn)
-    for k in range(len(drawn) - 2, -1, -1):       # as traffic.platoon (lengths: unscaled)
-        starts[k] = starts[k + 1] + lengths[k + 1] + drawn[k + 1].gap
-    out = []
-    for d, s in zip(drawn, starts):
-        tab = {**vehicle_table(d.vehicle), "start": s, "lane_offset": tr.lane_offset}
-        if d.gross_weight is not None:
-            tab["gross_weight"] = d.gross_weight
-        out.append(tab)
-    return tuple(out)
-
-
-def _approach_one(study: Study) -> float:
-    opposing = [v.length for (v, _, _), tab in zip(build_vehicles(study), study.vehicles)
-                if tab.get("direction", 1) < 0]        # they leave the deck onto the approach
-    return max([_run_in(study, max(study.speeds)), *opposing])
-
-
-def frame_approach(study: Study) -> float:
-    """The road coordinate of the deck start, m, of every road of the study:
-    ``[road] approach`` if given, else :data:`APPROACH_BOUND` (independent of the
-    vehicles, lanes, speeds, descriptions and backends: the road frame)."""
-    return float(study.road.get("approach", APPROACH_BOUND))
-
-
-def study_approach(study: Study, sample: int | None = None) -> float:
-    """The study's approach, m: :func:`frame_approach`, checked against what the runs
-    need: without ``[road] approach`` the Scenario run-in rule at the study's top speed,
-    the largest over the grid's vehicle entries and lanes (with ``[traffic]``: that of
-    ``sample``'s platoon), must not exceed :data:`APPROACH_BOUND`.
-
-    Raises
-    ------
-    StudyError
-        A run-in longer than :data:`APPROACH_BOUND` (give ``[road] approach``).
-    """
-    if "approach" in study.road:
-        return frame_approach(study)
-    need = max(_approach_one(v) for v in variants(study, sample))
-    if need > APPROACH_BOUND:
-        raise StudyError(f"the run-in rule needs an approach of {need:.4g} m at the top speed "
-                         f"{max(study.speeds):g} m/s, more than the road frame's "
-                         f"{APPROACH_BOUND:g} m; set [road] approach >= {math.ceil(need):d} "
-                         "(every road of the study then starts that far before the deck)")
-    return APPROACH_BOUND
-
-
-def start_shift(study: Study, speed: float, task: Task | None = None) -> float:
-    """How far (m) every vehicle's ``start`` moves forward at ``speed``: with the default
-    approach each speed keeps the run-in ``speed * t_settle`` of the rule (so slower tasks
-    do not simulate the top speed's longer approach); 0 with a given ``[road] approach``.
-    ``task`` selects the vehicles of a grid with a vehicle / lane dimension."""
-    if "approach" in study.road:
-        return 0.0
-    own = study if task is None else task_study(study, task)
-    return max(0.0, study_approach(study, None if task is None else task.sample)
-               - _run_in(own, speed))
-
-
-def _half_patch_one(variant: Study, bridge: Any, approach: float) -> float:
-    sc = _smooth_scenario(variant, bridge, approach)
-    if any(p.direction < 0 for p in sc.passes):    # opposing vehicles: the longest patch
-        return max(0.5 * float(np.max(sc.wheel_patches(p.vehicle)[0], initial=0.0))
-                   for p in sc.passes)
-    return min(p.start for p in sc.passes) - sc.road_extent()[0]
-
-
-def _half_patch(study: Study, bridge: Any, sample: int | None = None) -> float:
-    """Half the longest tyre patch of the study's runs, m (``[scenario] envelopment``)."""
-    a = study_approach(study, sample)
-    return max(_half_patch_one(v, bridge, a) for v in variants(study, sample))
-
-
-def _half_patch_width(study: Study, bridge: Any, sample: int | None = None) -> float:
-    """Half the widest tyre patch of the study's runs, m (``[scenario] tyre_patch``)."""
-    a = study_approach(study, sample)
-    return max(0.5 * float(np.max(sc.wheel_patches(p.vehicle)[1], initial=0.0))
-               for sc in (_smooth_scenario(v, bridge, a) for v in variants(study, sample))
-               for p in sc.passes)
-
-
-def road_paths(study: Study, sample: int | None = None) -> np.ndarray:
-    """Lateral wheel paths (m, ascending) of the study's road: the union over every
-    vehicle of every grid entry and lane offset (:func:`registry.wheel_paths`; with
-    ``[traffic]``: of ``sample``'s platoon)."""
-    return np.unique(np.concatenate([wheel_paths(v, lane) for var in variants(study, sample)
-                                     for v, lane, _ in build_vehicles(var)]))
-
-
-def road_length(study: Study, bridge: Any, sample: int | None = None) -> float:
-    """Length of road the study's runs need, m (independent of the speed and the backend;
-    the generated roads are longer: :func:`road_frame`; a measured road is this long).
-
-    The run ends when the rearmost wheel of the last vehicle leaves the deck; all
-    vehicles have the task's speed, so the front axle of vehicle ``i`` is then at
-    ``deck_end + start_i + length_i - min(start)`` (:func:`registry.road_length`); with
-    a tyre patch of length ``L``, plus ``L/2`` at each end (the road then starts at
-    ``x = -L/2``, :func:`road_for`).
-    """
-    a = study_approach(study, sample)
-    half = _half_patch(study, bridge, sample)
-    return max(_length_one(v, bridge, a, half) for v in variants(study, sample)) + 2 * half
-
-
-def _length_one(variant: Study, bridge: Any, approach: float, half: float) -> float:
-    """:func:`road_length` of one vehicle entry x lane, without the patch margins."""
-    deck_end = approach + bridge.length
-    ahead = [(v.length, s, 1.0) for (v, _, s), tab in zip(build_vehicles(variant),
-                                                          variant.vehicles)
-             if tab.get("direction", 1) > 0]
-    length = registry.road_length(deck_end, ahead) if ahead else 0.0
-    if len(ahead) < len(variant.vehicles):    # opposing vehicles start beyond the deck exit
-        sc = _smooth_scenario(variant, bridge, approach)
-        length = max(length, sc.road_extent()[1] + half + ROAD_MARGIN)
-    return length
-
-
-def road_frame(study: Study, bridge: Any) -> tuple[float, float]:
-    """``(x_start, length)`` of every generated road of the study, m: from
-    ``-ROAD_LEAD`` to ``frame_approach + deck length + ROAD_RUN_OUT`` (the bridge and
-    ``[road]`` only; see :data:`ROAD_LEAD`)."""
-    return -ROAD_LEAD, ROAD_LEAD + frame_approach(study) + bridge.length + ROAD_RUN_OUT
-
-
-def check_road_frame(study: Study, bridge: Any, sample: int | None = None) -> None:
-    """Check that every run of ``study`` (each grid vehicle entry x lane; with
-    ``[traffic]`` ``sample``'s platoon) fits in :func:`road_frame`.
-
-    Raises
-    ------
-    StudyError
-        Half a tyre patch longer than :data:`ROAD_LEAD`, or a road end beyond the frame
-        (a platoon or an opposing vehicle's start more than :data:`ROAD_RUN_OUT` m past
-        the deck end).
-    """
-    x0, length = road_frame(study, bridge)
-    for v in variants(study, sample):
-        half = _half_patch(v, bridge, sample)
-        if half > ROAD_LEAD:
-            raise StudyError(f"half the tyre patch ({half:g} m, [scenario] envelopment / "
-                             f"tyre_patch) exceeds the road frame's lead of {ROAD_LEAD:g} m")
-        end = road_length(v, bridge, sample) - half
-        if end > x0 + length + 1e-9:
-            raise StudyError(f"the runs need road up to x = {end:.4g} m, beyond the road "
-                             f"frame's end {x0 + length:.4g} m (deck end + {ROAD_RUN_OUT:g} "
-                             "m): a shorter platoon or opposing-vehicle start is needed")
 
 
 def road_for(study: Study, task: Task, bridge: Any) -> Any:
@@ -468,30 +157,39 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
     StudyError
         The task's runs do not fit in the frame (:func:`check_road_frame`).
     """
+    return plan_road(road_plan(study, task, bridge), task.description,
+                     task.seed_sequence(study.seed))
+
+
+def plan_road(plan: RoadPlan, description: str, seed: np.random.SeedSequence) -> Any:
+    """The road of ``description`` drawn with ``seed`` for the vehicles of ``plan`` (the
+    rule of :func:`road_for`, which calls it with the task's description and seed).
+
+    Raises
+    ------
+    StudyError
+        The runs do not fit in the road frame (:func:`check_road_frame`).
+    """
     import roadsurf as rs
 
-    own = task_study(study, task, tyre=False)   # every tyre model reads this road
-    paths = road_paths(own, task.sample)
-    dx = float(study.road.get("dx", DEFAULT_DX))
-    seed = task.seed_sequence(study.seed)
-    if task.description in registry.MEASURED_DESCRIPTIONS:
-        t = _measured_road_for(study, task.description, paths,
-                               road_length(own, bridge, task.sample), dx, seed)
-        return _shift(t, _half_patch(own, bridge, task.sample))
-    check_road_frame(own, bridge, task.sample)
-    half_width = _half_patch_width(own, bridge, task.sample)
-    half, length = ROAD_LEAD, road_frame(study, bridge)[1]
+    study, paths, dx = plan.study, plan.paths, plan.dx
+    if description in registry.MEASURED_DESCRIPTIONS:
+        t = _measured_road_for(study, description, paths, plan.measured_length, dx, seed)
+        return _shift(t, plan.measured_half)
+    if plan.frame_error is not None:
+        raise StudyError(plan.frame_error)
+    half_width, half, length = plan.half_width, ROAD_LEAD, plan.length
     key = (json.dumps(study.road, sort_keys=True, default=str), study.base_dir,
-           task.description, json.dumps(study.fit, sort_keys=True),
+           description, json.dumps(study.fit, sort_keys=True),
            tuple(np.round(paths, 12)), length, dx, half_width, half,
            seed.entropy, seed.spawn_key)
 
     def build() -> Any:
         psd = road_psd(study.road)
-        if is_fit_description(task.description):
-            coherence = fitted_coherence(psd, paths, fit_model(task.description, study.fit))
+        if is_fit_description(description):
+            coherence = fitted_coherence(psd, paths, fit_model(description, study.fit))
         else:
-            coherence = registry.road_coherence(task.description, study.base_dir or None,
+            coherence = registry.road_coherence(description, study.base_dir or None,
                                                 "[grid] descriptions")
         if coherence == "surface" and half_width > 0:
             # the 2D surface under the tyre patches: lines across each patch's width,
@@ -589,17 +287,12 @@ def scenario_for(study: Study, task: Task, road: Any, bridge: Any = None) -> Any
     ``bridge`` replaces the study's bridge (default :func:`build_bridge`) by one of the
     same geometry, e.g. a damaged copy (:mod:`vbi_backends.damage`).
     """
-    import vbi_backends as vbi
-
-    bridge = build_bridge(study) if bridge is None else bridge
-    approach = study_approach(study, task.sample)
-    passes = _passes(task_study(study, task), task.speed,
-                     start_shift(study, task.speed, task), approach + bridge.length)
-    bumps = [registry.build_bump(b, f"bumps[{i}]") for i, b in enumerate(study.bumps)]
-    points = [p for p in study.points if p != "midspan"]
-    return vbi.Scenario(bridge=bridge, passes=passes, road=road, bumps=bumps,
-                        approach=approach, output_points=points,
-                        **task_study(study, task).scenario)
+    plan = cell_plan(study, task)
+    if bridge is not None and bridge.length != plan.bridge.length:   # opposing starts move
+        plan = dataclasses.replace(plan, passes=tuple(_passes(
+            task_study(study, task), task.speed, start_shift(study, task.speed, task),
+            plan.approach + bridge.length)))
+    return plan_scenario(plan, road, bridge)
 
 
 def _simulate(study: Study, task: Task, road: Any) -> Any:
