@@ -458,12 +458,7 @@ class Study:
         base = self.base_dir or None
         try:
             tables = _all_vehicle_tables(self.__dict__)
-            files = registry.input_files(self.bridge, tables, self.descriptions, base,
-                                         self.road)
-            if self.traffic.get("wim") is not None:
-                files["traffic.wim"] = registry.resolve_path(self.traffic["wim"], base,
-                                                             "[traffic] wim")
-            digests = {label: registry.file_digest(p, label) for label, p in files.items()}
+            digests = self.file_digests()
             vehicles = [registry.vehicle_digest(registry.build_vehicle(
                 {k: v for k, v in tab.items() if k not in PLACEMENT_KEYS}, base,
                 f"vehicles[{i}]")) for i, tab in enumerate(tables)]
@@ -473,6 +468,23 @@ class Study:
                 "spectrum": repr(road_psd(self.road).to_dict()),
                 "task": registry.callable_identity(self.task_function()),
                 "versions": {"vbi_backends": __version__, "roadsurf": rs.__version__}}
+
+    def file_digests(self) -> dict[str, str]:
+        """SHA-256 of every file the tables name, ``{label: hex digest}`` (the ``files``
+        of :meth:`inputs_dict`).
+
+        Raises
+        ------
+        ValueError
+            A named file that cannot be read.
+        """
+        base = self.base_dir or None
+        files = registry.input_files(self.bridge, _all_vehicle_tables(self.__dict__),
+                                     self.descriptions, base, self.road)
+        if self.traffic.get("wim") is not None:
+            files["traffic.wim"] = registry.resolve_path(self.traffic["wim"], base,
+                                                         "[traffic] wim")
+        return {label: registry.file_digest(p, label) for label, p in files.items()}
 
     @property
     def fingerprint(self) -> str:

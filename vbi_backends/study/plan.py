@@ -407,8 +407,13 @@ def cell_key(study: Study, task: Task) -> tuple[Any, ...]:
 
 
 def _study_id(study: Study) -> str:
-    """A key of the study's tables (equal studies share their plans)."""
-    return hashlib.sha256(repr(study).encode()).hexdigest()
+    """A key of the study's tables and of the files they name (equal studies share
+    their plans; an edited vehicle file is another study)."""
+    try:
+        files = sorted(study.file_digests().items())
+    except ValueError as exc:
+        raise StudyError(str(exc)) from None
+    return hashlib.sha256(repr((study, files)).encode()).hexdigest()
 
 
 def _cached(key: tuple[Any, ...], build: Any) -> Any:
