@@ -15,9 +15,8 @@ import pytest
 
 import vbi_backends as vbi
 from vbi_backends import plan
-from vbi_backends.study import Study
+from vbi_backends.study import Study, simulation
 from vbi_backends.study import plan as study_plan
-from vbi_backends.study import simulation
 from vbi_backends.study.runner import cell_key
 
 RTOL = 1e-12          # a few additions of O(100) m numbers: n * eps
