@@ -1,70 +1,11 @@
 """Scenario files: the TOML format read by ``vbi run`` (:func:`load_scenario`).
 
-Format (every table optional unless stated; units SI)::
-
-    name = "h20 on a 25 m beam"      # optional
-    backend = "planar"               # default backend for `vbi run` (default "planar")
-
-    [bridge]                         # REQUIRED: vbi_backends.bridges.<type>(**other keys)
-                                     # (the types of vbi_backends.registry.BRIDGE_TYPES)
-    type = "beam"
-    spans = [25.0]
-    EI = 4.865e10
-    mass_per_length = 18358.0
-    n_elements = 50
-    damping = 0.02
-
-    [vehicle]                        # one pass (or [[passes]], one table per vehicle)
-    type = "h20_44"                  # vbi_backends.vehicles.<type>(**vehicle keys), or
-    # file = "my_truck.toml"         # a vehicle TOML file (vbi_backends.vehicles.load)
-    speed = 20.0                     # REQUIRED, m/s
-    lane_offset = 0.0                # m
-    start = 0.0                      # m, road x of the rearmost wheel at t = 0
-    # direction = -1                 # travel in -x (start beyond the deck end)
-    # speed_profile = {v0 = 20.0, v1 = 5.0, duration = 5.0, t_start = 0.5}
-    #                                # or {t = [...], v = [...]} (replaces speed), or
-    #                                # {type = "constant_acceleration", a = -2.0, v1 = 0.0,
-    #                                #  t_start = 0.5} from `speed` (m/s^2; < 0 brakes)
-    # cg_height = 1.6                # m, body centre-of-mass height (pitch moment m a h)
-    # m = 5750.0 ...                 # other keys: arguments of the vehicle function
-
-    [road]                           # omitted = smooth deck
-    file = "tracks.npz"              # a roadsurf tracks/profile/surface file (NPZ, CSV,
-                                     # JSON, CRG, ERD) or an NPZ with x, z (and y for tracks);
-                                     # OR generate with roadsurf:
-    # class = "C"                    # ISO 8608 class (or gd0, w, n0, n_min, n_max; iri =
-                                     # 3.0 m/km; a psd table or psd = "psd.json", a
-                                     # spectrum file: the keys of a study's [road])
-    # seed = 1
-    # dx = 0.05
-    # coherence = "isotropic"        # identical/independent/isotropic/surface, or a
-                                     # coherence fit file "fit.json" (roadsurf fit-coherence)
-    # offsets = [-0.915, 0.915]      # m, track offsets (default: the wheel paths; one
-                                     # offset only for one wheel path)
-
-    [[bumps]]                        # vbi_backends.Bump(**keys), or with type =
-                                     # "joint_step"/"joint_gap"/"settlement_dip" that
-                                     # road feature (vbi_backends.registry.build_bump)
-    x = 42.5
-    height = 0.03
-    length = 0.5
-
-    [settings]                       # vbi_backends.Scenario keywords
-    approach = 30.0
-    dt = 0.0005
-    output_points = [6.25, 12.5]
-    # gravity, envelopment, extra_time, retained_modes
-
-    [options]                        # backend options (e.g. alpha = -0.05)
-
-Every relative path (road file, vehicle file, coherence fit file, bridge matrix
-files) resolves against the folder of the scenario file. Bridges, vehicles,
-spectra and road descriptions are built by :mod:`vbi_backends.registry`, the
-same layer as study files use (same key names). A generated road has one track
-per wheel path and the length of the run's road need
-(:func:`vbi_backends.plan.road_need`, :func:`vbi_backends.plan.generated_road_end`).
-
-A missing or misspelt key raises ``ValueError`` naming the key (and the file).
+A file names a bridge, one or more vehicle passes, an optional road (a file or
+generated with roadsurf for the run's road need, :func:`vbi_backends.plan.road_need`),
+road features, :class:`~vbi_backends.Scenario` settings and backend options. Models
+are built by :mod:`vbi_backends.registry` with the key names of study files;
+relative paths resolve against the file's folder; a missing or misspelt key raises
+``ValueError`` naming the key and the file. The format, key by key: docs/scenarios.md.
 """
 
 from __future__ import annotations

@@ -1,54 +1,17 @@
 """The vehicle-bridge simulation behind :func:`vbi_backends.study.simulate_task`.
 
-For a task ``(sample, speed, description, backend)``:
-
-1. the bridge is built by ``vbi_backends.bridges.<type>(**[bridge])`` and each
-   vehicle by ``vbi_backends.vehicles.<type>(**table)`` (``lane_offset`` and
-   ``start`` removed); both are cached per worker process (they do not depend
-   on the task);
-2. the road (:func:`road_for`): :func:`roadsurf.tracks` of the study spectrum, one
-   track per distinct lateral wheel path of the task's own FULL vehicles (where
-   their wheels read the road, ``lane_offset + y``, ascending), over the fixed
-   :func:`road_frame` (from ``x = -ROAD_LEAD`` to :data:`ROAD_RUN_OUT` past the deck
-   end, the deck at :func:`frame_approach`) with step ``dx``, ``coherence =
-   description`` and ``seed = SeedSequence(study_seed, spawn_key=(sample,))``. The
-   frame and the paths do not depend on the speed, the backend or the other grid
-   vehicles and lanes, so one sample is one road for every speed and backend, and
-   unchanged by unrelated inputs; reduced (planar, vertical) vehicles read
-   the average of the tracks under the wheels they replace (the framework's
-   rule). Track 0 is bit-identical across descriptions (:mod:`roadsurf.tracks`
-   pairing contract), and ``"surface"`` is paired with ``"isotropic"``: at point
-   contact both are the same lines; with a tyre patch of width ``W``
-   (``[scenario] tyre_patch`` or ``[grid] tyres``: the widest of them)
-   ``"surface"`` is :func:`roadsurf.surface_strip` (lines every :data:`SURFACE_DY`
-   across each patch, the wheel-path rows equal to the isotropic tracks), read across
-   the patch from its lines, while the line-based descriptions read the width through
-   the exact lateral transfer of the pavement (:mod:`vbi_backends.patch`): the same
-   tyre model on every description. ``"fit"`` / ``"fit:<model>"`` are tracks with
-   :func:`fitted_coherence` from the same noise as ``"isotropic"``. Every tyre model of
-   ``[grid] tyres`` reads the same road (the margins of the widest patch);
-   ``approach``: ``[road] approach`` if given, else :data:`APPROACH_BOUND` (checked
-   against the Scenario's run-in rule at the study's TOP speed,
-   :func:`study_approach`), the same for every task;
-3. :class:`vbi_backends.Scenario` with one :class:`~vbi_backends.VehiclePass`
-   per vehicle (all at the task's speed; with the default approach every start
-   moves forward by :func:`start_shift` so that each speed keeps its own run-in
-   ``speed * t_settle``), the bumps, ``approach``, the output points and the
-   ``[scenario]`` settings, run by
-   ``vbi_backends.simulate(scenario, backend, **[backend_options.<backend>])``;
-4. the metrics (see :data:`~vbi_backends.study.definition.METRICS`), every one
-   measured while the vehicle is on the deck (:func:`metric_value`; no metric includes
-   the rigid approach): ``daf_deflection``/``daf_moment`` from :meth:`Result.daf` at
-   each output point, ``max_contact_force`` the largest TYRE force over each tyre's
-   on-deck samples (N, per physical tyre on every backend: :meth:`Result.tyre_forces`,
-   a lumped planar / vertical wheel's force split among the tyres it replaces by their
-   stiffness shares, so 3D and reduced models compare like with like), ``dlc`` the
-   largest wheel DLC on the deck (the same per tyre or per lumped wheel: the split is
-   a constant factor), ``liftoff_count`` the TYRE lift-off events on the deck
-   (:meth:`Result.tyre_liftoff` with ``window="deck"``: a lumped wheel lifts all its
-   tyres), and the raw and ``Wk``-weighted body acceleration RMS and the body roll and
-   pitch acceleration RMS of the FIRST vehicle while any of its wheels is on the deck
-   (NaN for a rotation the model lacks).
+A task ``(sample, speed, description, backend[, vehicle, lane, tyre])`` runs from
+the plans of its cell (:mod:`vbi_backends.study.plan`, built once per process):
+its road (:func:`road_for`: :func:`roadsurf.tracks` or the surface strip of the
+study spectrum over the study's fixed road frame, one track per wheel path of the
+task's own vehicles, seeded by the sample only, so one sample is one road for every
+speed, backend and tyre model), its :class:`~vbi_backends.Scenario`
+(:func:`scenario_for`), :func:`vbi_backends.simulate` (or
+:func:`~vbi_backends.simulate_batch` for a cell, :func:`run_simulations`) and the
+metrics measured on the deck (:func:`metrics_of`, :func:`metric_value`).
+:func:`check_models` checks a study in the parent before anything runs. The recipe
+step by step, the road frame and the pairing rules: docs/studies.md ("What one task
+computes").
 """
 
 from __future__ import annotations
