@@ -145,3 +145,21 @@ def test_the_cell_scenario_is_the_study_scenario():
     assert sc.approach == cp.approach == 10.0
     assert sc.passes[0].speed == task.speed and sc.passes[0].lane_offset == 0.25
     assert cp.bridge is simulation.build_bridge(st)
+
+
+def test_a_defaulted_approach_on_a_short_road_is_the_closed_form():
+    veh = vbi.vehicles.h20_44()
+    x = np.arange(0.0, 60.0 + 1e-9, 0.1)
+    road = rs_profile(x)
+    with pytest.warns(UserWarning, match="too short for the default run-in approach"):
+        sc = vbi.Scenario(bridge=_beam(), vehicle=veh, speed=20.0, road=road)
+    # the front axle must end by the road end less one 50 ms step at 20 m/s (1 m):
+    # approach + 20 m deck + 4.27 m = 59 m, up to the 1e-9 m fit slack and the bisection
+    assert sc.approach == pytest.approx(60.0 - 1.0 - 20.0 - veh.length, abs=2e-9)
+    assert sc.road_extent()[1] <= 59.0 + 2e-9
+
+
+def rs_profile(x: np.ndarray):
+    import roadsurf as rs
+
+    return rs.Profile(x=x, z=np.zeros_like(x))

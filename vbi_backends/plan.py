@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["ROAD_MARGIN", "CrossingPlan", "RoadNeed", "batch_key", "crossing_duration",
-           "fitted_approach", "generated_road_end", "plan_crossing", "road_length",
+           "fitted_approach", "generated_road_end", "patch_halves", "plan_crossing", "road_length",
            "road_need", "run_extent", "wheel_patches", "wheel_paths"]
 
 #: Road length beyond the lead vehicle's front axle at the end of the run, m.
@@ -98,9 +98,10 @@ def wheel_patches(vehicle: Any, tyre_patch: Any = "point", envelopment: float = 
     return np.full(nw, tyre_patch[0]), np.full(nw, tyre_patch[1])
 
 
-def _half_patches(passes: Sequence[Any], tyre_patch: Any, envelopment: float
-                  ) -> tuple[float, float]:
-    """Half the longest and half the widest tyre patch over ``passes``, m."""
+def patch_halves(passes: Sequence[Any], tyre_patch: Any = "point", envelopment: float = 0.0
+                 ) -> tuple[float, float]:
+    """Half the longest and half the widest tyre patch over the wheels of ``passes``, m
+    (:func:`wheel_patches` of each pass's vehicle)."""
     pat = [wheel_patches(p.vehicle, tyre_patch, envelopment) for p in passes]
     return (max(0.5 * float(np.max(lw[0], initial=0.0)) for lw in pat),
             max(0.5 * float(np.max(lw[1], initial=0.0)) for lw in pat))
@@ -154,7 +155,7 @@ class RoadNeed:
 def road_need(scenario: Any) -> RoadNeed:
     """The :class:`RoadNeed` of a :class:`~vbi_backends.Scenario` (its passes, approach,
     bridge and tyre settings); the road itself is not read."""
-    half, half_w = _half_patches(scenario.passes, scenario.tyre_patch, scenario.envelopment)
+    half, half_w = patch_halves(scenario.passes, scenario.tyre_patch, scenario.envelopment)
     x0, x1 = run_extent(scenario.passes, scenario.duration, half)
     paths = np.unique(np.concatenate([wheel_paths(p.vehicle, p.lane_offset)
                                       for p in scenario.passes]))

@@ -44,6 +44,7 @@ from .motion import (
     run_in_approach,
     shortest_approach,
 )
+from .plan import crossing_duration, fitted_approach, patch_halves, run_extent, wheel_patches
 from .vehicles.model import Vehicle
 
 __all__ = ["RUN_IN_TOLERANCE", "Bump", "JointGap", "JointStep", "RoadFeature", "Scenario",
@@ -276,22 +277,15 @@ class Scenario:
         rule = self.default_approach()
         if self.road is None:
             return rule
-        legacy = shortest_approach(self.passes)
         # the time grid may overshoot the end of the run by one step (<= 50 ms, kept
         # independent of the bridge so every backend's reduced deck gets the same value)
         end = float(np.asarray(self.road.x, dtype=float)[-1])
         end -= max(p.max_speed for p in self.passes) * _MAX_OVERSHOOT
-
-        def fits(a: float) -> bool:
-            object.__setattr__(self, "approach", a)
-            return self.road_extent()[1] <= end + 1e-9
-
-        if fits(rule) or not fits(legacy):
+        lo, fitted = fitted_approach(
+            self.passes, self.bridge.length, end, rule, shortest_approach(self.passes),
+            extra_time=self.extra_time, half_length=self._halves()[0])
+        if not fitted:
             return rule
-        lo, hi = legacy, rule
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if fits(mid) else (lo, mid)
         warnings.warn(
             f"the road (to x = {end:g} m) is too short for the default run-in approach "
             f"{rule:g} m (the vehicles reach their stationary response before the deck); "
@@ -302,21 +296,17 @@ class Scenario:
     def wheel_patches(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
         """Tyre patch length and width (m) of each wheel of ``vehicle`` in this run,
         shapes (n_wheels,) (``tyre_patch`` and ``envelopment``)."""
-        nw = vehicle.n_wheels
-        if self.tyre_patch == "vehicle":
-            return (np.asarray(vehicle.patch_length, dtype=float).copy(),
-                    np.asarray(vehicle.patch_width, dtype=float).copy())
-        if self.tyre_patch == "point":
-            return np.full(nw, float(self.envelopment)), np.zeros(nw)
-        return np.full(nw, self.tyre_patch[0]), np.full(nw, self.tyre_patch[1])
+        return wheel_patches(vehicle, self.tyre_patch, self.envelopment)
+
+    def _halves(self) -> tuple[float, float]:
+        """Half the longest and half the widest tyre patch of the run, m."""
+        return patch_halves(self.passes, self.tyre_patch, self.envelopment)
 
     def road_extent(self) -> tuple[float, float]:
         """Road-coordinate range (m) the road must cover: from the rearmost start to the
-        foremost front-axle position at the end, widened by half the longest tyre patch."""
-        half = max(0.5 * float(np.max(self.wheel_patches(p.vehicle)[0], initial=0.0))
-                   for p in self.passes)
-        ends = [(float(p.start), float(p.front_x(self.duration))) for p in self.passes]
-        return min(min(e) for e in ends) - half, max(max(e) for e in ends) + half
+        foremost front-axle position at the end, widened by half the longest tyre patch
+        (:func:`vbi_backends.plan.road_need`)."""
+        return run_extent(self.passes, self.duration, self._halves()[0])
 
     def wheel_road(self, vpass: VehiclePass, vehicle: Vehicle, t: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -353,13 +343,7 @@ class Scenario:
     def duration(self) -> float:
         """Simulated time, s: until the rearmost wheel of the last vehicle leaves the deck,
         plus ``extra_time``."""
-        return max(self._pass_time(p) for p in self.passes) + self.extra_time
-
-    def _pass_time(self, p: VehiclePass) -> float:
-        """Time (s) the rearmost wheel of ``p`` leaves the deck, or the time it stops."""
-        d = self.deck_end - p.start if p.direction > 0 else p.start - self.deck_start
-        t = p.time_to_travel(d)
-        return p.profile.stop_time if not math.isfinite(t) else t
+        return crossing_duration(self.passes, self.deck_start, self.deck_end, self.extra_time)
 
     def _check_stops(self) -> None:
         for i, p in enumerate(self.passes):
