@@ -61,7 +61,11 @@ _MAX_OVERSHOOT = 0.05  # s, bound on the time grid's overshoot used by the run-i
 
 class _DefaultApproach(float):
     """An ``approach`` (m) set by the run-in rule, not by the user (recomputed when the
-    scenario is copied with :func:`dataclasses.replace`, e.g. at another speed)."""
+    scenario is copied with :func:`dataclasses.replace`, e.g. at another speed).
+
+    A ``float`` subclass, so the field reads as the number it is, while
+    ``__post_init__`` tells a defaulted approach (recomputed) from a given one
+    (kept): ``dataclasses.replace`` passes the current value back in."""
 
 
 class _ShorthandPass(VehiclePass):

@@ -41,11 +41,36 @@ from .definition import (
     Task,
 )
 
-__all__ = ["APPROACH_BOUND", "DEFAULT_DX", "ROAD_LEAD", "ROAD_MARGIN", "ROAD_RUN_OUT",
-           "CellPlan", "RoadPlan", "build_bridge", "build_vehicle", "build_vehicles",
-           "cell_key", "cell_plan", "check_road_frame", "frame_approach", "plan_scenario",
-           "road_frame", "road_length", "road_paths", "road_plan", "start_shift",
-           "study_approach", "task_study", "traffic_tables", "variants", "wheel_paths"]
+__all__ = [
+    "APPROACH_BOUND",
+    "DEFAULT_DX",
+    "ROAD_LEAD",
+    "ROAD_MARGIN",
+    "ROAD_RUN_OUT",
+    "CellPlan",
+    "Outputs",
+    "RoadPlan",
+    "TaskPlan",
+    "build_bridge",
+    "build_vehicle",
+    "build_vehicles",
+    "cell_key",
+    "cell_plan",
+    "check_road_frame",
+    "frame_approach",
+    "plan_scenario",
+    "plan_task",
+    "road_frame",
+    "road_length",
+    "road_paths",
+    "road_plan",
+    "start_shift",
+    "study_approach",
+    "task_study",
+    "traffic_tables",
+    "variants",
+    "wheel_paths",
+]
 
 DEFAULT_DX = 0.05
 #: The frame of every generated road (descriptions other than the measured ones): it
@@ -474,12 +499,14 @@ def _build_road_plan(study: Study, task: Task, bridge: Any) -> RoadPlan:
                     road_frame(study, bridge)[1], half_width, frame_error, m_length, m_half)
 
 
-def road_plan(study: Study, task: Task, bridge: Any = None) -> RoadPlan:
+def road_plan(study: Study, task: Task, bridge: Any = None, *, study_id: str | None = None
+              ) -> RoadPlan:
     """The :class:`RoadPlan` of ``task``'s vehicle entry and lane (with ``[traffic]``
     its sample) on ``bridge`` (default :func:`build_bridge`), built once per process
-    (the plan holds the bridge, so its identity stays a valid key)."""
+    (the plan holds the bridge, so its identity stays a valid key); ``study_id``: the
+    study's key if already computed."""
     bridge = build_bridge(study) if bridge is None else bridge
-    key = ("road", _study_id(study), id(bridge), task.vehicle, task.lane,
+    key = ("road", study_id or _study_id(study), id(bridge), task.vehicle, task.lane,
            task.sample if study.traffic else None)
     return _cached(key, lambda: _build_road_plan(study, task, bridge))
 
@@ -521,10 +548,11 @@ def _build_cell_plan(study: Study, task: Task) -> CellPlan:
                     dict(task_study(study, task).scenario))
 
 
-def cell_plan(study: Study, task: Task) -> CellPlan:
+def cell_plan(study: Study, task: Task, *, study_id: str | None = None) -> CellPlan:
     """The :class:`CellPlan` of ``task``'s cell, built once per process and cell (its
-    speed, vehicle entry, lane, tyre model; with ``[traffic]`` its sample)."""
-    key = ("cell", _study_id(study), task.speed, task.vehicle, task.lane, task.tyre,
+    speed, vehicle entry, lane, tyre model; with ``[traffic]`` its sample);
+    ``study_id``: the study's key if already computed."""
+    key = ("cell", study_id or _study_id(study), task.speed, task.vehicle, task.lane, task.tyre,
            task.sample if study.traffic else None)
     return _cached(key, lambda: _build_cell_plan(study, task))
 
@@ -538,3 +566,54 @@ def plan_scenario(plan: CellPlan, road: Any, bridge: Any = None) -> Any:
     return vbi.Scenario(bridge=bridge, passes=list(plan.passes), road=road,
                         bumps=list(plan.bumps), approach=plan.approach,
                         output_points=list(plan.points), **plan.settings)
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What a task returns: ``[outputs]`` of the study (its quantities, DAF points and
+    whether it keeps the time histories)."""
+
+    quantities: tuple[str, ...]
+    points: tuple[Any, ...]
+    time_histories: bool
+
+
+@dataclass(frozen=True)
+class TaskPlan:
+    """One task from the plans of its cell: everything its run reads besides the study.
+
+    Attributes
+    ----------
+    cell : CellPlan
+    road : RoadPlan
+    description : str
+        The road description.
+    seed : numpy.random.SeedSequence
+        The sample's road seed.
+    backend : str
+    options : dict
+        ``[backend_options.<backend>]``.
+    outputs : Outputs
+    """
+
+    cell: CellPlan
+    road: RoadPlan
+    description: str
+    seed: np.random.SeedSequence
+    backend: str
+    options: dict[str, Any]
+    outputs: Outputs
+
+
+def plan_task(study: Study, task: Task) -> TaskPlan:
+    """The :class:`TaskPlan` of ``task`` (its cell's :func:`cell_plan` and
+    :func:`road_plan`, built once per process, with the task's own road seed)."""
+    sid = _study_id(study)
+    road = road_plan(study, task, build_bridge(study), study_id=sid)
+    if road.frame_error is not None and task.description not in registry.MEASURED_DESCRIPTIONS:
+        raise StudyError(road.frame_error)      # before the crossing, as the road is drawn
+    return TaskPlan(cell_plan(study, task, study_id=sid), road, task.description,
+                    task.seed_sequence(study.seed),
+                    task.backend, dict(study.backend_options.get(task.backend, {})),
+                    Outputs(tuple(study.quantities), tuple(study.points),
+                            bool(study.time_histories)))

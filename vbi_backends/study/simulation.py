@@ -45,6 +45,7 @@ from .plan import (  # noqa: F401  (APPROACH_BOUND ... ROAD_RUN_OUT: the study's
     ROAD_RUN_OUT,
     CellPlan,
     RoadPlan,
+    TaskPlan,
     _passes,
     build_bridge,
     build_vehicle,
@@ -53,6 +54,7 @@ from .plan import (  # noqa: F401  (APPROACH_BOUND ... ROAD_RUN_OUT: the study's
     check_road_frame,
     frame_approach,
     plan_scenario,
+    plan_task,
     road_frame,
     road_length,
     road_paths,
@@ -314,7 +316,8 @@ def metric_value(res: Any, quantity: str) -> float:
 
 def metrics_of(study: Study, res: Any) -> dict[str, float]:
     """Extract :attr:`Study.metric_names` from a :class:`vbi_backends.Result` (the DAFs
-    at each output point, the others by :func:`metric_value`)."""
+    at each output point, the others by :func:`metric_value`); ``study`` may be its
+    :class:`~vbi_backends.study.plan.Outputs`."""
     out: dict[str, float] = {}
     has_moment = res.moment is not None and len(res.moment_x) > 0
     for q in study.quantities:
@@ -334,8 +337,7 @@ def metrics_of(study: Study, res: Any) -> dict[str, float]:
 
 def run_simulation(study: Study, task: Task) -> Any:
     """Simulate ``task`` and return its metrics (and time histories if asked for)."""
-    road = road_for(study, task, build_bridge(study))
-    return task_output(study, _simulate(study, task, road))
+    return run_plans([plan_task(study, task)], batch=False)[0]
 
 
 def run_simulations(study: Study, tasks: Sequence[Task]) -> list[Any]:
@@ -361,24 +363,34 @@ def run_simulations(study: Study, tasks: Sequence[Task]) -> list[Any]:
     ValueError
         Tasks with different backends, or crossings that differ in more than their road.
     """
-    import vbi_backends as vbi
-    from vbi_backends.backends.base import UnknownOptionWarning
-
     backend = {t.backend for t in tasks}
     if len(backend) != 1:
         raise ValueError(f"tasks of one cell must share the backend; got {sorted(backend)}")
-    bridge = build_bridge(study)
-    scs = [_scenario(study, t, road_for(study, t, bridge)) for t in tasks]
+    return run_plans([plan_task(study, t) for t in tasks])
+
+
+def run_plans(plans: Sequence[TaskPlan], batch: bool = True) -> list[Any]:
+    """Run the tasks of :class:`~vbi_backends.study.plan.TaskPlan` ``plans`` (one
+    backend): each draws its road (:func:`plan_road`) and builds its scenario from its
+    cell's plan; ``batch``: their crossings advanced together by
+    :func:`vbi_backends.simulate_batch`, else each by :func:`vbi_backends.simulate`.
+    Returns what :func:`run_simulation` returns for each, in order."""
+    import vbi_backends as vbi
+    from vbi_backends.backends.base import UnknownOptionWarning
+
+    scs = [plan_scenario(p.cell, plan_road(p.road, p.description, p.seed)) for p in plans]
+    backend, options = plans[0].backend, plans[0].options
     with warnings.catch_warnings():
         warnings.simplefilter("error", UnknownOptionWarning)
-        results = vbi.simulate_batch(scs, backend=tasks[0].backend,
-                                     **study.backend_options.get(tasks[0].backend, {}))
-    return [task_output(study, res) for res in results]
+        results = vbi.simulate_batch(scs, backend=backend, **options) if batch else \
+            [vbi.simulate(sc, backend=backend, **options) for sc in scs]
+    return [task_output(p.outputs, res) for p, res in zip(plans, results)]
 
 
 def task_output(study: Study, res: Any) -> Any:
     """What a task returns for the :class:`vbi_backends.Result` ``res``: its metrics
-    (:func:`metrics_of`), with the time histories if the study asks for them."""
+    (:func:`metrics_of`), with the time histories if the study asks for them
+    (``study`` may be its :class:`~vbi_backends.study.plan.Outputs`)."""
     metrics = metrics_of(study, res)
     if not study.time_histories:
         return metrics
