@@ -149,15 +149,8 @@ def _validate_simulation(study: Study) -> None:
         would need more memory than :func:`vbi_backends.resources.memory_limit`.
     """
     from ..resources import check_crossing, check_road
-    from .simulation import (
-        DEFAULT_DX,
-        _scenario,
-        build_bridge,
-        check_models,
-        road_frame,
-        road_length,
-        road_paths,
-    )
+    from .plan import DEFAULT_DX, build_bridge, road_frame, road_length, road_paths
+    from .simulation import _scenario, check_models
 
     check_models(study)
     slowest = Task((0, 0, 0, 0), 0, min(study.speeds), study.descriptions[0], study.backends[0])
