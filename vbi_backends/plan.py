@@ -11,8 +11,9 @@ road (:func:`fitted_approach`) and whether crossings can share one
 :func:`road_length`.
 
 The functions read the public attributes of the records they are given (passes,
-vehicles, bridge length, tyre settings) and import none of the record modules, so
-the records can delegate their derived methods here without an import circle.
+vehicles, bridge length, tyre settings) and import none of the record modules (only
+the builders' :func:`~vbi_backends.builders.wheel_paths`), so the records can
+delegate their derived methods here without an import circle.
 Layout and rules: docs/scenarios.md ("The road a run needs").
 """
 
@@ -25,27 +26,16 @@ from typing import Any
 
 import numpy as np
 
+from .builders.roads import wheel_paths
+
 __all__ = ["ROAD_MARGIN", "CrossingPlan", "RoadNeed", "batch_key", "crossing_duration",
            "fitted_approach", "generated_road_end", "patch_halves", "plan_crossing", "road_length",
-           "road_need", "run_extent", "wheel_patches", "wheel_paths"]
+           "road_need", "run_extent", "wheel_patches"]
 
 #: Road length beyond the lead vehicle's front axle at the end of the run, m.
 ROAD_MARGIN = 2.0
 #: Bisection steps of :func:`fitted_approach` (2^-60 of the bracket: below round-off).
 FIT_STEPS = 60
-
-
-def wheel_paths(vehicle: Any, lane_offset: float) -> np.ndarray:
-    """Distinct lateral paths (m, ascending) where the wheels of ``vehicle`` read the road.
-
-    A wheel reads the road at ``lane_offset + wheel_road_y`` (the positions it
-    averages: both sides of a lumped planar axle), or at its contact point.
-    """
-    ys: list[float] = []
-    for j, road_y in enumerate(vehicle.wheel_road_y):
-        pts = road_y if len(road_y) else (vehicle.wheel_y[j],)
-        ys.extend(lane_offset + float(y) for y in pts)
-    return np.unique(np.round(np.asarray(ys), 12))
 
 
 def road_length(deck_end: float, placements: Sequence[tuple[float, float, float]],

@@ -3,7 +3,7 @@
 A file names a bridge, one or more vehicle passes, an optional road (a file or
 generated with roadsurf for the run's road need, :func:`vbi_backends.plan.road_need`),
 road features, :class:`~vbi_backends.Scenario` settings and backend options. Models
-are built by :mod:`vbi_backends.registry` with the key names of study files;
+are built by :mod:`vbi_backends.builders` with the key names of study files;
 relative paths resolve against the file's folder; a missing or misspelt key raises
 ``ValueError`` naming the key and the file. The format, key by key: docs/scenarios.md.
 """
@@ -20,7 +20,7 @@ import numpy as np
 import roadsurf as rs
 from roadsurf.checks import check_finite_array, check_positive
 
-from . import registry
+from . import builders
 from .plan import generated_road_end, road_need
 from .resources import check_crossing, check_road
 from .scenario import Scenario, VehiclePass, run_in_approach
@@ -38,7 +38,7 @@ _SETTINGS = {"approach", "dt", "gravity", "output_points", "envelopment", "tyre_
              "extra_time",
              "retained_modes"}
 _PLACEMENT = ("speed", "lane_offset", "start", "direction", "cg_height", "speed_profile")
-_ROAD_GEN = {*registry.ROAD_SPECTRUM_KEYS, "seed", "dx", "coherence", "offsets"}
+_ROAD_GEN = {*builders.ROAD_SPECTRUM_KEYS, "seed", "dx", "coherence", "offsets"}
 
 
 def _table(value: Any, where: str) -> dict[str, Any]:
@@ -53,11 +53,11 @@ def _vehicle_pass(spec: Any, where: str, base: Path) -> VehiclePass:
         raise ValueError(f"{where}: missing key 'speed' (m/s) (or a speed_profile table)")
     kw = {k: spec.pop(k) for k in _PLACEMENT if k in spec}
     if "speed" in kw:
-        kw["speed"] = registry.check_speed(f"{where} speed", kw["speed"])
+        kw["speed"] = builders.check_speed(f"{where} speed", kw["speed"])
     if "speed_profile" in kw:
-        kw["profile"] = registry.build_speed_profile(kw.pop("speed_profile"),
+        kw["profile"] = builders.build_speed_profile(kw.pop("speed_profile"),
                                                      f"{where} speed_profile", kw.get("speed"))
-    veh = registry.build_vehicle(spec, base, where)
+    veh = builders.build_vehicle(spec, base, where)
     try:
         return VehiclePass(veh, **kw)
     except ValueError as exc:           # direction, cg_height, speed vs profile: name the pass
@@ -69,7 +69,7 @@ def _road(spec: dict[str, Any], base: Path, where: str) -> Any:
         extra = set(spec) - {"file"}
         if extra:
             raise ValueError(f"{where}: unknown key(s) {sorted(extra)} with 'file'")
-        return registry.read_road_file(registry.resolve_path(spec["file"], base,
+        return builders.read_road_file(builders.resolve_path(spec["file"], base,
                                                              f"{where} file"), f"{where} file")
     extra = set(spec) - _ROAD_GEN
     if extra:
@@ -97,7 +97,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".",
         raise ValueError(f"{source}: unknown key(s) {sorted(extra)}; allowed {sorted(_TOP)}")
     if "bridge" not in data:
         raise ValueError(f"{source}: missing table [bridge]")
-    bridge = registry.build_bridge(_table(data["bridge"], f"{source}: [bridge]"), base,
+    bridge = builders.build_bridge(_table(data["bridge"], f"{source}: [bridge]"), base,
                                    f"{source}: [bridge]")
     if ("vehicle" in data) == ("passes" in data):
         raise ValueError(f"{source}: give exactly one of [vehicle] or [[passes]]")
@@ -106,7 +106,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".",
     for i, s in enumerate(specs):
         where = f"{source}: [vehicle]" if "vehicle" in data else f"{source}: passes[{i}]"
         passes.append(_vehicle_pass(s, where, base))
-    bumps = [registry.build_bump(b, f"{source}: bumps[{i}]")
+    bumps = [builders.build_bump(b, f"{source}: bumps[{i}]")
              for i, b in enumerate(data.get("bumps", []))]
     settings = _table(data.get("settings", {}), f"{source}: [settings]")
     extra = set(settings) - _SETTINGS
@@ -150,10 +150,10 @@ def _generate_road(spec: dict[str, Any], base: Path, bridge: Any, passes: list, 
                    settings: dict, name: str, where: str) -> Any:
     """Generate the road of a ``[road]`` table with roadsurf (the study's rule)."""
     try:
-        psd = registry.road_psd(registry.inline_psd_file(spec, base, f"{where} psd"))
+        psd = builders.road_psd(builders.inline_psd_file(spec, base, f"{where} psd"))
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
-    coherence = registry.road_coherence(spec.get("coherence", "isotropic"), base,
+    coherence = builders.road_coherence(spec.get("coherence", "isotropic"), base,
                                         f"{where} coherence")
     smooth = Scenario(bridge=bridge, passes=passes, bumps=bumps, name=name, **settings)
     if "approach" not in settings:  # a rough road: the run-in rule, as studies do

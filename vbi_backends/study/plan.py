@@ -29,8 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import registry
-from ..plan import ROAD_MARGIN, batch_key, wheel_paths
+from .. import builders
+from ..builders import wheel_paths
+from ..plan import ROAD_MARGIN, batch_key
 from ..plan import road_length as _need_length
 from ..resources import lru_lookup
 from ..scenario import run_in_approach
@@ -95,7 +96,7 @@ def _bridge_cached(spec: str, base_dir: str) -> Any:
     import vbi_backends as vbi
 
     try:
-        br = registry.build_bridge(json.loads(spec)["table"], base_dir or None, "[bridge]")
+        br = builders.build_bridge(json.loads(spec)["table"], base_dir or None, "[bridge]")
     except ValueError as exc:
         raise StudyError(str(exc)) from None
     if not isinstance(br, vbi.bridges.Bridge):
@@ -111,7 +112,7 @@ def build_bridge(study: Study) -> Any:
 
 def _key(table: dict[str, Any], base_dir: str) -> str:
     try:
-        return registry.table_digest(table, base_dir or None)
+        return builders.table_digest(table, base_dir or None)
     except ValueError as exc:
         raise StudyError(str(exc)) from None
 
@@ -125,7 +126,7 @@ def _vehicle_cached(spec: str, label: str, base_dir: str) -> Any:
     for k in PLACEMENT_KEYS:
         d.pop(k, None)
     try:
-        veh = registry.build_vehicle(d, base_dir or None, label)
+        veh = builders.build_vehicle(d, base_dir or None, label)
         return veh if weight is None else scale_vehicle(veh, float(weight))
     except ValueError as exc:
         raise StudyError(str(exc)) from None
@@ -153,7 +154,7 @@ def _passes(study: Study, speed: float, shift: float, deck_end: float) -> list[A
     A +x vehicle's rearmost wheel starts at ``start + shift`` (m); an opposing one
     (``direction = -1``) at ``deck_end + length + start + speed * t_settle`` (its own
     run-in beyond the deck exit, :meth:`Vehicle.settling_time`); ``speed_profile`` starts
-    at ``speed`` (:func:`registry.build_speed_profile`).
+    at ``speed`` (:func:`builders.build_speed_profile`).
     """
     import vbi_backends as vbi
     from vbi_backends.scenario import RUN_IN_TOLERANCE
@@ -169,7 +170,7 @@ def _passes(study: Study, speed: float, shift: float, deck_end: float) -> list[A
             x0 = deck_end + veh.length + start + (speed * ts if math.isfinite(ts) else 0.0)
         prof = None
         if "speed_profile" in tab:
-            prof = registry.build_speed_profile(tab["speed_profile"], f"{label} speed_profile",
+            prof = builders.build_speed_profile(tab["speed_profile"], f"{label} speed_profile",
                                                 speed)
         try:
             out.append(vbi.VehiclePass(veh, speed, lane, x0, direction=direction,
@@ -256,7 +257,7 @@ def _traffic_cached(spec: str, base_dir: str, seed: int, sample: int
     try:
         tr = Traffic.from_dict(json.loads(spec), base_dir or None, "[traffic]")
         drawn = tr.draw(seed, sample)
-        lengths = [registry.build_vehicle(vehicle_table(d.vehicle), base_dir or None,
+        lengths = [builders.build_vehicle(vehicle_table(d.vehicle), base_dir or None,
                                           f"[traffic] {d.vehicle}").length for d in drawn]
     except ValueError as exc:
         raise StudyError(str(exc)) from None
@@ -343,7 +344,7 @@ def _half_patch_width(study: Study, bridge: Any, sample: int | None = None) -> f
 
 def road_paths(study: Study, sample: int | None = None) -> np.ndarray:
     """Lateral wheel paths (m, ascending) of the study's road: the union over every
-    vehicle of every grid entry and lane offset (:func:`registry.wheel_paths`; with
+    vehicle of every grid entry and lane offset (:func:`vbi_backends.builders.wheel_paths`; with
     ``[traffic]``: of ``sample``'s platoon)."""
     return np.unique(np.concatenate([wheel_paths(v, lane) for var in variants(study, sample)
                                      for v, lane, _ in build_vehicles(var)]))
@@ -355,7 +356,7 @@ def road_length(study: Study, bridge: Any, sample: int | None = None) -> float:
 
     The run ends when the rearmost wheel of the last vehicle leaves the deck; all
     vehicles have the task's speed, so the front axle of vehicle ``i`` is then at
-    ``deck_end + start_i + length_i - min(start)`` (:func:`registry.road_length`); with
+    ``deck_end + start_i + length_i - min(start)`` (:func:`vbi_backends.plan.road_length`); with
     a tyre patch of length ``L``, plus ``L/2`` at each end (the road then starts at
     ``x = -L/2``, :func:`road_for`).
     """
@@ -486,14 +487,14 @@ def _build_road_plan(study: Study, task: Task, bridge: Any) -> RoadPlan:
     own = task_study(study, task, tyre=False)   # every tyre model reads this road
     s = task.sample
     half_width = frame_error = m_length = m_half = None
-    if any(d not in registry.MEASURED_DESCRIPTIONS for d in study.descriptions):
+    if any(d not in builders.MEASURED_DESCRIPTIONS for d in study.descriptions):
         try:
             check_road_frame(own, bridge, s)
         except StudyError as exc:
             frame_error = str(exc)
         else:
             half_width = _half_patch_width(own, bridge, s)
-    if any(d in registry.MEASURED_DESCRIPTIONS for d in study.descriptions):
+    if any(d in builders.MEASURED_DESCRIPTIONS for d in study.descriptions):
         m_length, m_half = road_length(own, bridge, s), _half_patch(own, bridge, s)
     return RoadPlan(study, bridge, road_paths(own, s), float(study.road.get("dx", DEFAULT_DX)),
                     road_frame(study, bridge)[1], half_width, frame_error, m_length, m_half)
@@ -542,7 +543,7 @@ def _build_cell_plan(study: Study, task: Task) -> CellPlan:
     approach = study_approach(study, task.sample)
     passes = _passes(task_study(study, task), task.speed,
                      start_shift(study, task.speed, task), approach + bridge.length)
-    bumps = [registry.build_bump(b, f"bumps[{i}]") for i, b in enumerate(study.bumps)]
+    bumps = [builders.build_bump(b, f"bumps[{i}]") for i, b in enumerate(study.bumps)]
     points = [p for p in study.points if p != "midspan"]
     return CellPlan(bridge, approach, tuple(passes), tuple(bumps), tuple(points),
                     dict(task_study(study, task).scenario))
@@ -610,7 +611,7 @@ def plan_task(study: Study, task: Task) -> TaskPlan:
     :func:`road_plan`, built once per process, with the task's own road seed)."""
     sid = _study_id(study)
     road = road_plan(study, task, build_bridge(study), study_id=sid)
-    if road.frame_error is not None and task.description not in registry.MEASURED_DESCRIPTIONS:
+    if road.frame_error is not None and task.description not in builders.MEASURED_DESCRIPTIONS:
         raise StudyError(road.frame_error)      # before the crossing, as the road is drawn
     return TaskPlan(cell_plan(study, task, study_id=sid), road, task.description,
                     task.seed_sequence(study.seed),

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import registry
+from .. import builders
 from ..resources import lru_lookup
 from .definition import (
     Study,
@@ -99,7 +99,7 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
 
     The measured descriptions (``[road] measured``, :func:`measured_road`):
     ``"measured"`` is the file itself, the same road for every sample, its lines
-    under the wheel paths by :func:`registry.measured_lines` (the file's sampling;
+    under the wheel paths by :func:`builders.measured_lines` (the file's sampling;
     its first sample at the road's start, ``x = -L/2`` for a tyre patch of length
     ``L``; cut at :func:`road_length` and detrended over it); ``"measured-fit"`` is
     :func:`roadsurf.tracks` of the measured spectrum (a
@@ -138,7 +138,7 @@ def plan_road(plan: RoadPlan, description: str, seed: np.random.SeedSequence) ->
     import roadsurf as rs
 
     study, paths, dx = plan.study, plan.paths, plan.dx
-    if description in registry.MEASURED_DESCRIPTIONS:
+    if description in builders.MEASURED_DESCRIPTIONS:
         t = _measured_road_for(study, description, paths, plan.measured_length, dx, seed)
         return _shift(t, plan.measured_half)
     if plan.frame_error is not None:
@@ -154,7 +154,7 @@ def plan_road(plan: RoadPlan, description: str, seed: np.random.SeedSequence) ->
         if is_fit_description(description):
             coherence = fitted_coherence(psd, paths, fit_model(description, study.fit))
         else:
-            coherence = registry.road_coherence(description, study.base_dir or None,
+            coherence = builders.road_coherence(description, study.base_dir or None,
                                                 "[grid] descriptions")
         if coherence == "surface" and half_width > 0:
             # the 2D surface under the tyre patches: lines across each patch's width,
@@ -210,7 +210,7 @@ def _shift(t: Any, half: float) -> Any:
 
 
 def measured_road(study: Study) -> Any:
-    """The study's measured pair and its statistics (:func:`registry.measured_road`).
+    """The study's measured pair and its statistics (:func:`builders.measured_road`).
 
     Raises
     ------
@@ -220,10 +220,10 @@ def measured_road(study: Study) -> Any:
     if "measured" not in study.road:
         raise StudyError("[road] measured is required by the 'measured' and 'measured-fit' "
                          "descriptions (a left/right pair: ERD, CSV, NPZ or JSON tracks)")
-    path = registry.resolve_path(study.road["measured"], study.base_dir or None,
+    path = builders.resolve_path(study.road["measured"], study.base_dir or None,
                                  "[road] measured")
     try:
-        return registry.measured_road(path, study.road.get("measured_offsets"))
+        return builders.measured_road(path, study.road.get("measured_offsets"))
     except ValueError as exc:
         raise StudyError(str(exc)) from None
 
@@ -236,7 +236,7 @@ def _measured_road_for(study: Study, description: str, paths: np.ndarray, length
     m = measured_road(study)
     if description == "measured":
         try:
-            return registry.measured_lines(m.tracks, paths, length)
+            return builders.measured_lines(m.tracks, paths, length)
         except ValueError as exc:
             raise StudyError(str(exc)) from None
     return rs.tracks(m.psd, paths, length, dx, coherence=m.coherence, seed=seed)
@@ -278,7 +278,7 @@ _BODY_METRICS = {"body_acc_rms": "bounce", "body_acc_rms_wk": "bounce",
 
 def metric_value(res: Any, quantity: str) -> float:
     """One point-independent study metric of a :class:`vbi_backends.Result`, measured
-    on the deck (the extent rule of :data:`vbi_backends.registry.METRICS`).
+    on the deck (the extent rule of :data:`vbi_backends.builders.METRICS`).
 
     Parameters
     ----------
@@ -311,7 +311,7 @@ def metric_value(res: Any, quantity: str) -> float:
         return res.body_acceleration_rms(weighted=quantity == "body_acc_rms_wk",
                                          window="deck", dof=_BODY_METRICS[quantity])
     raise ValueError(f"quantity must be a point-independent metric of "
-                     f"vbi_backends.registry.METRICS; got {quantity!r}")
+                     f"vbi_backends.builders.METRICS; got {quantity!r}")
 
 
 def metrics_of(study: Study, res: Any) -> dict[str, float]:
@@ -432,7 +432,7 @@ def check_models(study: Study) -> None:
                 except UnknownOptionWarning as w:
                     raise StudyError(f"[backend_options.{b}]: {w}") from None
         for i, b in enumerate(study.bumps):
-            registry.build_bump(b, f"bumps[{i}]")
+            builders.build_bump(b, f"bumps[{i}]")
         approach = study_approach(study)
         need = max(start + v.length if tab.get("direction", 1) > 0 else v.length
                    for var in variants(study)
@@ -441,17 +441,17 @@ def check_models(study: Study) -> None:
             raise StudyError(f"[road] approach must be >= start + vehicle length "
                              f"({need:g} m) so that every vehicle starts off the deck; "
                              f"got {approach:g}")
-        if any(d not in registry.MEASURED_DESCRIPTIONS for d in study.descriptions):
+        if any(d not in builders.MEASURED_DESCRIPTIONS for d in study.descriptions):
             check_road_frame(study, build_bridge(study))
         n_extra = len(study.vehicle_axis) * len(study.lane_axis) * len(study.tyre_axis)
         # sample 0: every vehicle entry x lane x tyre
         for task in itertools.islice(study.iter_tasks(), n_extra):
             _scenario(study, task, None).time_step()
-        if any(d in registry.MEASURED_DESCRIPTIONS for d in study.descriptions):
+        if any(d in builders.MEASURED_DESCRIPTIONS for d in study.descriptions):
             bridge = build_bridge(study)
             paths = road_paths(study)
             try:
-                registry.measured_lines(measured_road(study).tracks, paths,
+                builders.measured_lines(measured_road(study).tracks, paths,
                                         road_length(study, bridge))
             except ValueError as exc:
                 raise StudyError(str(exc)) from None
