@@ -609,12 +609,11 @@ class TaskPlan:
 def plan_task(study: Study, task: Task) -> TaskPlan:
     """The :class:`TaskPlan` of ``task`` (its cell's :func:`cell_plan` and
     :func:`road_plan`, built once per process, with the task's own road seed)."""
-    sid = _study_id(study)
+    sid, seed = _study_id(study), task.seed_sequence(study.seed)
     road = road_plan(study, task, build_bridge(study), study_id=sid)
     if road.frame_error is not None and task.description not in builders.MEASURED_DESCRIPTIONS:
         raise StudyError(road.frame_error)      # before the crossing, as the road is drawn
-    return TaskPlan(cell_plan(study, task, study_id=sid), road, task.description,
-                    task.seed_sequence(study.seed),
+    return TaskPlan(cell_plan(study, task, study_id=sid), road, task.description, seed,
                     task.backend, dict(study.backend_options.get(task.backend, {})),
                     Outputs(tuple(study.quantities), tuple(study.points),
                             bool(study.time_histories)))
