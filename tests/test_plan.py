@@ -163,3 +163,22 @@ def rs_profile(x: np.ndarray):
     import roadsurf as rs
 
     return rs.Profile(x=x, z=np.zeros_like(x))
+
+
+def test_a_generated_scenario_road_covers_the_road_need():
+    from vbi_backends.scenario_io import scenario_from_dict
+
+    data = {"bridge": {"type": "beam", "spans": [20.0], "EI": 3.0e10,
+                       "mass_per_length": 15000.0, "n_elements": 10},
+            "passes": [{"type": "h20_44", "speed": 18.0, "start": 0.2},
+                       {"type": "half_car", "speed": 18.0, "lane_offset": 1.5, "start": 0.2}],
+            "road": {"class": "C", "seed": 4, "dx": 0.05},
+            "settings": {"approach": 12.0, "tyre_patch": [0.25, 0.3]}}
+    sc, _, _ = scenario_from_dict(data)
+    need = plan.road_need(sc)
+    np.testing.assert_allclose(sc.road.y, need.paths, rtol=RTOL)
+    # one track per wheel path: the h20's two (lane 0) and the half car's one (lane 1.5)
+    np.testing.assert_allclose(need.paths, [-0.915, 0.915, 1.5], rtol=RTOL)
+    # the road runs from 0 to the need's end + margin (within one profile step)
+    assert sc.road.x[0] == 0.0
+    assert abs(sc.road.x[-1] - (need.x1 + plan.ROAD_MARGIN)) <= 0.05
