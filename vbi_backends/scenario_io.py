@@ -1,70 +1,11 @@
 """Scenario files: the TOML format read by ``vbi run`` (:func:`load_scenario`).
 
-Format (every table optional unless stated; units SI)::
-
-    name = "h20 on a 25 m beam"      # optional
-    backend = "planar"               # default backend for `vbi run` (default "planar")
-
-    [bridge]                         # REQUIRED: vbi_backends.bridges.<type>(**other keys)
-                                     # (the types of vbi_backends.registry.BRIDGE_TYPES)
-    type = "beam"
-    spans = [25.0]
-    EI = 4.865e10
-    mass_per_length = 18358.0
-    n_elements = 50
-    damping = 0.02
-
-    [vehicle]                        # one pass (or [[passes]], one table per vehicle)
-    type = "h20_44"                  # vbi_backends.vehicles.<type>(**vehicle keys), or
-    # file = "my_truck.toml"         # a vehicle TOML file (vbi_backends.vehicles.load)
-    speed = 20.0                     # REQUIRED, m/s
-    lane_offset = 0.0                # m
-    start = 0.0                      # m, road x of the rearmost wheel at t = 0
-    # direction = -1                 # travel in -x (start beyond the deck end)
-    # speed_profile = {v0 = 20.0, v1 = 5.0, duration = 5.0, t_start = 0.5}
-    #                                # or {t = [...], v = [...]} (replaces speed), or
-    #                                # {type = "constant_acceleration", a = -2.0, v1 = 0.0,
-    #                                #  t_start = 0.5} from `speed` (m/s^2; < 0 brakes)
-    # cg_height = 1.6                # m, body centre-of-mass height (pitch moment m a h)
-    # m = 5750.0 ...                 # other keys: arguments of the vehicle function
-
-    [road]                           # omitted = smooth deck
-    file = "tracks.npz"              # a roadsurf tracks/profile/surface file (NPZ, CSV,
-                                     # JSON, CRG, ERD) or an NPZ with x, z (and y for tracks);
-                                     # OR generate with roadsurf:
-    # class = "C"                    # ISO 8608 class (or gd0, w, n0, n_min, n_max; iri =
-                                     # 3.0 m/km; a psd table or psd = "psd.json", a
-                                     # spectrum file: the keys of a study's [road])
-    # seed = 1
-    # dx = 0.05
-    # coherence = "isotropic"        # identical/independent/isotropic/surface, or a
-                                     # coherence fit file "fit.json" (roadsurf fit-coherence)
-    # offsets = [-0.915, 0.915]      # m, track offsets (default: the wheel paths; one
-                                     # offset only for one wheel path)
-
-    [[bumps]]                        # vbi_backends.Bump(**keys), or with type =
-                                     # "joint_step"/"joint_gap"/"settlement_dip" that
-                                     # road feature (vbi_backends.registry.build_bump)
-    x = 42.5
-    height = 0.03
-    length = 0.5
-
-    [settings]                       # vbi_backends.Scenario keywords
-    approach = 30.0
-    dt = 0.0005
-    output_points = [6.25, 12.5]
-    # gravity, envelopment, extra_time, retained_modes
-
-    [options]                        # backend options (e.g. alpha = -0.05)
-
-Every relative path (road file, vehicle file, coherence fit file, bridge matrix
-files) resolves against the folder of the scenario file. Bridges, vehicles,
-spectra and road descriptions are built by :mod:`vbi_backends.registry`, the
-same layer as study files use (same key names). A generated road has one track
-per wheel path (:func:`vbi_backends.registry.wheel_paths`) and the length of
-:func:`vbi_backends.registry.road_length`.
-
-A missing or misspelt key raises ``ValueError`` naming the key (and the file).
+A file names a bridge, one or more vehicle passes, an optional road (a file or
+generated with roadsurf for the run's road need, :func:`vbi_backends.plan.road_need`),
+road features, :class:`~vbi_backends.Scenario` settings and backend options. Models
+are built by :mod:`vbi_backends.builders` with the key names of study files;
+relative paths resolve against the file's folder; a missing or misspelt key raises
+``ValueError`` naming the key and the file. The format, key by key: docs/scenarios.md.
 """
 
 from __future__ import annotations
@@ -79,7 +20,8 @@ import numpy as np
 import roadsurf as rs
 from roadsurf.checks import check_finite_array, check_positive
 
-from . import registry
+from . import builders
+from .plan import generated_road_end, road_need
 from .resources import check_crossing, check_road
 from .scenario import Scenario, VehiclePass, run_in_approach
 
@@ -96,7 +38,7 @@ _SETTINGS = {"approach", "dt", "gravity", "output_points", "envelopment", "tyre_
              "extra_time",
              "retained_modes"}
 _PLACEMENT = ("speed", "lane_offset", "start", "direction", "cg_height", "speed_profile")
-_ROAD_GEN = {*registry.ROAD_SPECTRUM_KEYS, "seed", "dx", "coherence", "offsets"}
+_ROAD_GEN = {*builders.ROAD_SPECTRUM_KEYS, "seed", "dx", "coherence", "offsets"}
 
 
 def _table(value: Any, where: str) -> dict[str, Any]:
@@ -111,11 +53,11 @@ def _vehicle_pass(spec: Any, where: str, base: Path) -> VehiclePass:
         raise ValueError(f"{where}: missing key 'speed' (m/s) (or a speed_profile table)")
     kw = {k: spec.pop(k) for k in _PLACEMENT if k in spec}
     if "speed" in kw:
-        kw["speed"] = registry.check_speed(f"{where} speed", kw["speed"])
+        kw["speed"] = builders.check_speed(f"{where} speed", kw["speed"])
     if "speed_profile" in kw:
-        kw["profile"] = registry.build_speed_profile(kw.pop("speed_profile"),
+        kw["profile"] = builders.build_speed_profile(kw.pop("speed_profile"),
                                                      f"{where} speed_profile", kw.get("speed"))
-    veh = registry.build_vehicle(spec, base, where)
+    veh = builders.build_vehicle(spec, base, where)
     try:
         return VehiclePass(veh, **kw)
     except ValueError as exc:           # direction, cg_height, speed vs profile: name the pass
@@ -127,7 +69,7 @@ def _road(spec: dict[str, Any], base: Path, where: str) -> Any:
         extra = set(spec) - {"file"}
         if extra:
             raise ValueError(f"{where}: unknown key(s) {sorted(extra)} with 'file'")
-        return registry.read_road_file(registry.resolve_path(spec["file"], base,
+        return builders.read_road_file(builders.resolve_path(spec["file"], base,
                                                              f"{where} file"), f"{where} file")
     extra = set(spec) - _ROAD_GEN
     if extra:
@@ -155,7 +97,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".",
         raise ValueError(f"{source}: unknown key(s) {sorted(extra)}; allowed {sorted(_TOP)}")
     if "bridge" not in data:
         raise ValueError(f"{source}: missing table [bridge]")
-    bridge = registry.build_bridge(_table(data["bridge"], f"{source}: [bridge]"), base,
+    bridge = builders.build_bridge(_table(data["bridge"], f"{source}: [bridge]"), base,
                                    f"{source}: [bridge]")
     if ("vehicle" in data) == ("passes" in data):
         raise ValueError(f"{source}: give exactly one of [vehicle] or [[passes]]")
@@ -164,7 +106,7 @@ def scenario_from_dict(data: dict[str, Any], base_dir: str | Path = ".",
     for i, s in enumerate(specs):
         where = f"{source}: [vehicle]" if "vehicle" in data else f"{source}: passes[{i}]"
         passes.append(_vehicle_pass(s, where, base))
-    bumps = [registry.build_bump(b, f"{source}: bumps[{i}]")
+    bumps = [builders.build_bump(b, f"{source}: bumps[{i}]")
              for i, b in enumerate(data.get("bumps", []))]
     settings = _table(data.get("settings", {}), f"{source}: [settings]")
     extra = set(settings) - _SETTINGS
@@ -208,26 +150,22 @@ def _generate_road(spec: dict[str, Any], base: Path, bridge: Any, passes: list, 
                    settings: dict, name: str, where: str) -> Any:
     """Generate the road of a ``[road]`` table with roadsurf (the study's rule)."""
     try:
-        psd = registry.road_psd(registry.inline_psd_file(spec, base, f"{where} psd"))
+        psd = builders.road_psd(builders.inline_psd_file(spec, base, f"{where} psd"))
     except ValueError as exc:
         raise ValueError(f"{where}: {exc}") from None
-    coherence = registry.road_coherence(spec.get("coherence", "isotropic"), base,
+    coherence = builders.road_coherence(spec.get("coherence", "isotropic"), base,
                                         f"{where} coherence")
     smooth = Scenario(bridge=bridge, passes=passes, bumps=bumps, name=name, **settings)
     if "approach" not in settings:  # a rough road: the run-in rule, as studies do
         smooth = Scenario(bridge=bridge, passes=passes, bumps=bumps, name=name,
                           approach=run_in_approach(smooth.passes), **settings)
-    x0, _ = smooth.road_extent()
-    if x0 < 0:
+    need = road_need(smooth)
+    if need.x0 < 0:
         raise ValueError(f"{where}: generated roads start at x = 0; a pass (with half its "
-                         f"tyre patch) starts at {x0:g} m")
+                         f"tyre patch) starts at {need.x0:g} m")
     dx = check_positive(f"{where} dx (m)", spec.get("dx", 0.05))
-    length = registry.road_length(smooth.deck_end,
-                                  [(p.vehicle.length, p.start, p.speed) for p in smooth.passes],
-                                  smooth.extra_time)
-    length = max(length, smooth.road_extent()[1] + registry.ROAD_MARGIN)  # -x, variable v
-    paths = np.unique(np.concatenate([registry.wheel_paths(p.vehicle, p.lane_offset)
-                                      for p in smooth.passes]))
+    length = generated_road_end(smooth, need)
+    paths = np.asarray(need.paths)
     offsets = paths.tolist() if spec.get("offsets") is None else \
         _check_offsets(spec["offsets"], paths, f"{where} offsets")
     try:

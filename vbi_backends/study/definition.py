@@ -33,8 +33,8 @@ import numpy as np
 
 import roadsurf as rs
 
-from .. import __version__, registry
-from ..registry import DESCRIPTIONS, METRICS
+from .. import __version__, builders
+from ..builders import DESCRIPTIONS, METRICS
 
 try:  # Python >= 3.11
     import tomllib
@@ -73,7 +73,7 @@ _SECTIONS = ("study", "grid", "road", "bridge", "vehicle", "vehicles", "vehicle_
 _STUDY_KEYS = ("name", "title", "seed", "samples")
 _GRID_REQUIRED = ("speeds", "descriptions", "backends")
 _GRID_KEYS = (*_GRID_REQUIRED, "vehicles", "lane_offsets", "tyres")
-_ROAD_KEYS = (*registry.ROAD_SPECTRUM_KEYS, "dx", "approach", "measured", "measured_offsets")
+_ROAD_KEYS = (*builders.ROAD_SPECTRUM_KEYS, "dx", "approach", "measured", "measured_offsets")
 _OUTPUT_KEYS = ("quantities", "points", "time_histories", "elements")
 _SUMMARY_KEYS = ("reference", "reference_backend", "reference_vehicle", "reference_lane",
                  "reference_tyre", "confidence", "percentiles", "error_band", "margins")
@@ -91,7 +91,7 @@ _SCENARIO_KEYS = ("dt", "envelopment", "tyre_patch", "retained_modes", "gravity"
 
 #: Keys of a vehicle table that place the vehicle (not arguments of its factory):
 #: ``lane_offset``, ``start`` (m), ``direction`` (1 or -1), ``speed_profile`` (a table,
-#: :func:`registry.build_speed_profile` from the task's speed), ``cg_height`` (m),
+#: :func:`builders.build_speed_profile` from the task's speed), ``cg_height`` (m),
 #: ``gross_weight`` (N: the vehicle scaled by :func:`vbi_backends.traffic.scale_vehicle`).
 PLACEMENT_KEYS = ("lane_offset", "start", "direction", "speed_profile", "cg_height",
                   "gross_weight")
@@ -374,7 +374,7 @@ class Study:
                   "task": _parse_task(_table(data, "task"))}
         _check_elements(fields)
         try:  # the path keys are text (their files are read by the fingerprint)
-            registry.input_files(fields["bridge"], _all_vehicle_tables(fields), (), base)
+            builders.input_files(fields["bridge"], _all_vehicle_tables(fields), (), base)
         except ValueError as exc:
             raise StudyError(str(exc)) from None
         return cls(**fields, source=source, base_dir=str(base))
@@ -466,21 +466,33 @@ class Study:
         base = self.base_dir or None
         try:
             tables = _all_vehicle_tables(self.__dict__)
-            files = registry.input_files(self.bridge, tables, self.descriptions, base,
-                                         self.road)
-            if self.traffic.get("wim") is not None:
-                files["traffic.wim"] = registry.resolve_path(self.traffic["wim"], base,
-                                                             "[traffic] wim")
-            digests = {label: registry.file_digest(p, label) for label, p in files.items()}
-            vehicles = [registry.vehicle_digest(registry.build_vehicle(
+            digests = self.file_digests()
+            vehicles = [builders.vehicle_digest(builders.build_vehicle(
                 {k: v for k, v in tab.items() if k not in PLACEMENT_KEYS}, base,
                 f"vehicles[{i}]")) for i, tab in enumerate(tables)]
         except ValueError as exc:
             raise StudyError(str(exc)) from None
         return {"files": digests, "vehicles": vehicles,
                 "spectrum": repr(road_psd(self.road).to_dict()),
-                "task": registry.callable_identity(self.task_function()),
+                "task": builders.callable_identity(self.task_function()),
                 "versions": {"vbi_backends": __version__, "roadsurf": rs.__version__}}
+
+    def file_digests(self) -> dict[str, str]:
+        """SHA-256 of every file the tables name, ``{label: hex digest}`` (the ``files``
+        of :meth:`inputs_dict`).
+
+        Raises
+        ------
+        ValueError
+            A named file that cannot be read.
+        """
+        base = self.base_dir or None
+        files = builders.input_files(self.bridge, _all_vehicle_tables(self.__dict__),
+                                     self.descriptions, base, self.road)
+        if self.traffic.get("wim") is not None:
+            files["traffic.wim"] = builders.resolve_path(self.traffic["wim"], base,
+                                                         "[traffic] wim")
+        return {label: builders.file_digest(p, label) for label, p in files.items()}
 
     @property
     def fingerprint(self) -> str:
@@ -691,7 +703,7 @@ def _known_backends() -> list[str]:
 
 def _speed(label: str, v: Any) -> float:
     try:
-        return registry.check_speed(label, v)
+        return builders.check_speed(label, v)
     except ValueError as exc:
         raise StudyError(str(exc)) from None
 
@@ -750,7 +762,7 @@ def _check_road(road: dict[str, Any]) -> None:
                 continue
             _positive(f"[road] {k}", road[k])
     try:
-        registry.road_psd(road)
+        builders.road_psd(road)
     except ValueError as exc:
         raise StudyError(f"[road] {exc}") from None
 
@@ -762,7 +774,7 @@ def _check_measured(road: Mapping[str, Any], descriptions: tuple[str, ...], samp
     The measured descriptions need the file (read here: a left/right pair);
     a grid of ``"measured"`` only has one road, so it refuses ``samples > 1``.
     """
-    used = [d for d in descriptions if d in registry.MEASURED_DESCRIPTIONS]
+    used = [d for d in descriptions if d in builders.MEASURED_DESCRIPTIONS]
     if "measured_offsets" in road and "measured" not in road:
         raise StudyError("[road] measured_offsets needs [road] measured (the file)")
     if "measured" not in road:
@@ -777,8 +789,8 @@ def _check_measured(road: Mapping[str, Any], descriptions: tuple[str, ...], samp
         raise StudyError(f"[road] measured_offsets must be the two lines' lateral offsets "
                          f"[y_right, y_left] in m; got {off!r}")
     try:
-        path = registry.resolve_path(road["measured"], base, "[road] measured")
-        registry.read_measured(path, off)
+        path = builders.resolve_path(road["measured"], base, "[road] measured")
+        builders.read_measured(path, off)
     except ValueError as exc:
         raise StudyError(str(exc)) from None
     if descriptions == ("measured",) and isinstance(samples, int) and samples > 1:
@@ -787,8 +799,8 @@ def _check_measured(road: Mapping[str, Any], descriptions: tuple[str, ...], samp
 
 
 def road_psd(road: Mapping[str, Any]) -> Any:
-    """Build the :class:`roadsurf.RoadPSD` of a ``[road]`` table (:func:`registry.road_psd`)."""
-    return registry.road_psd(road)
+    """Build the :class:`roadsurf.RoadPSD` of a ``[road]`` table (:func:`builders.road_psd`)."""
+    return builders.road_psd(road)
 
 
 # ----------------------------------------------------------------------------
@@ -848,18 +860,18 @@ def _parse_grid(grid: Mapping[str, Any], check_backends: bool, base: Path) -> di
     descriptions = tuple(str(v) for v in _nonempty_list("[grid] descriptions",
                                                          grid["descriptions"]))
     for d in descriptions:
-        if d in registry.MEASURED_DESCRIPTIONS:
+        if d in builders.MEASURED_DESCRIPTIONS:
             continue  # checked with [road] measured (_check_measured)
         if is_fit_description(d):
             fit_model(d, {})            # a known model
             continue
-        if d not in DESCRIPTIONS and not registry.is_fit_file(d):
+        if d not in DESCRIPTIONS and not builders.is_fit_file(d):
             raise StudyError(f"[grid] descriptions: unknown description {d!r}; allowed: "
                              + ", ".join(repr(x) for x in (*DESCRIPTIONS, FIT_DESCRIPTION,
-                                                           *registry.MEASURED_DESCRIPTIONS))
+                                                           *builders.MEASURED_DESCRIPTIONS))
                              + ", 'fit:<model>' or a coherence fit file (*.json)")
         try:
-            registry.road_coherence(d, base, f"[grid] descriptions {d!r}")
+            builders.road_coherence(d, base, f"[grid] descriptions {d!r}")
         except ValueError as exc:
             raise StudyError(str(exc)) from None
     _unique("[grid] descriptions", descriptions)
@@ -896,7 +908,7 @@ def _check_vehicle_table(label: str, tab: Mapping[str, Any]) -> None:
     """A vehicle table: factory ``type`` or ``file``, and valid placement keys."""
     if not isinstance(tab.get("type"), str) and "file" not in tab:
         raise StudyError(f"{label} type is required (the name of a factory function: "
-                         + ", ".join(map(repr, registry.VEHICLE_TYPES))
+                         + ", ".join(map(repr, builders.VEHICLE_TYPES))
                          + ") or file (a vehicle TOML file)")
     for k in ("lane_offset", "start"):
         v = tab.get(k, 0.0)
@@ -919,7 +931,7 @@ def _check_profiles(vehicles: tuple[dict[str, Any], ...], speeds: tuple[float, .
         label = ("[vehicle]" if len(vehicles) == 1 else f"vehicles[{i}]") + " speed_profile"
         for v in speeds:
             try:
-                prof = registry.build_speed_profile(tab["speed_profile"], label, v)
+                prof = builders.build_speed_profile(tab["speed_profile"], label, v)
             except ValueError as exc:
                 raise StudyError(f"{exc} (at the grid speed {v:g} m/s)") from None
             if not math.isclose(prof.v[0], v, rel_tol=1e-12, abs_tol=1e-12):
@@ -976,7 +988,7 @@ def _vehicle_entry(name: Any, groups: Mapping[str, Any], i: int) -> tuple[dict[s
         return tables
     if name.endswith(".toml"):
         return ({"file": name},)
-    if name in registry.VEHICLE_TYPES and name not in ("load", "moving_force"):
+    if name in builders.VEHICLE_TYPES and name not in ("load", "moving_force"):
         return ({"type": name},)
     if name in library.available():
         return ({"type": "load", "name_or_path": name},)
@@ -1132,18 +1144,18 @@ def _metric_numbers(label: str, v: Any) -> dict[str, float]:
 def _parse_models(data: Mapping[str, Any], grid: Mapping[str, Any],
                   base: Path | None = None) -> dict[str, Any]:
     """``[road]``, ``[bridge]``, the vehicles, ``[[bumps]]`` and ``[scenario]``; a
-    ``[road] psd`` file is read into the table (:func:`registry.inline_psd_file`)."""
+    ``[road] psd`` file is read into the table (:func:`builders.inline_psd_file`)."""
     road = dict(_table(data, "road"))
     _check_keys("[road]", road, _ROAD_KEYS)
     try:
-        road = registry.inline_psd_file(road, base, "[road] psd")
+        road = builders.inline_psd_file(road, base, "[road] psd")
     except ValueError as exc:
         raise StudyError(str(exc)) from None
     _check_road(road)
     bridge = dict(_table(data, "bridge"))
     if "type" not in bridge or not isinstance(bridge["type"], str):
         raise StudyError("[bridge] type is required (the name of a factory function: "
-                         + ", ".join(map(repr, registry.BRIDGE_TYPES)) + ")")
+                         + ", ".join(map(repr, builders.BRIDGE_TYPES)) + ")")
     bumps_raw = data.get("bumps", [])
     if not isinstance(bumps_raw, list) or not all(isinstance(b, Mapping) for b in bumps_raw):
         raise StudyError("bumps must be an array of tables ([[bumps]]); "
