@@ -27,7 +27,7 @@ def deck():
 
 def braking_pass(direction: int = 1, approach: float = 10.0, length: float = 25.0):
     veh = vbi.vehicles.h20_44()
-    prof = vbi.scenario.SpeedProfile.ramp(20.0, 2.0, duration=6.0)     # a = -3 m/s^2
+    prof = vbi.motion.SpeedProfile.ramp(20.0, 2.0, duration=6.0)     # a = -3 m/s^2
     start = 0.0 if direction > 0 else approach + length + veh.length + 5.0
     return vbi.VehiclePass(veh, 20.0, 0.6, start, direction=direction, profile=prof,
                            cg_height=1.5)

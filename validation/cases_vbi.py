@@ -191,7 +191,8 @@ def liftoff(ctx: Context) -> Outcome:
         if name not in available:
             rows.append([name, "-", "-", "-", "-", "-", "not run: backend not registered"])
             continue
-        sc = scm.Scenario(bridge=br, bumps=[scm.Bump(x=xb, height=h, length=ln)],
+        bump = require("vbi_backends.features").Bump(x=xb, height=h, length=ln)
+        sc = scm.Scenario(bridge=br, bumps=[bump],
                           vehicle=veh.quarter_car(ms=ms, mu=mu, ks=ks, cs=cs, kt=kt, ct=ct),
                           speed=v)
         try:

@@ -1,7 +1,7 @@
 """The lateral average of a tyre patch on a road line (the patch width on wheel-path lines).
 
 A tyre patch of width ``W`` reads the average of the road over ``[y - W/2, y + W/2]``.
-On a surface (several lines across the patch) :func:`vbi_backends.scenario.road_elevation`
+On a surface (several lines across the patch) :func:`vbi_backends.contact.road_elevation`
 takes that average from the lines themselves. A line-based road (tracks only at the
 wheel paths: ``identical``, ``independent``, ``isotropic`` or fitted-coherence tracks)
 has no lateral data, so the width is applied as the EXACT second-order transfer of the

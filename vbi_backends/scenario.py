@@ -1,7 +1,7 @@
 """What is simulated: a bridge, vehicle passes, the road, road features and the run settings.
 
 :class:`Scenario` is the record of one vehicle-bridge interaction run. Its parts live in
-their own modules and are importable from here too: vehicle motion
+their own modules: vehicle motion
 (:mod:`vbi_backends.motion`: :class:`SpeedProfile`, :class:`VehiclePass`,
 :func:`run_in_approach`), road features (:mod:`vbi_backends.features`: :class:`Bump`,
 :class:`JointStep`, :class:`JointGap`, :class:`SettlementDip`) and the tyre contact
@@ -34,22 +34,13 @@ import scipy.sparse as sp
 from roadsurf.checks import check_finite_array, check_positive
 
 from .bridges.base import Bridge
-from .contact import lateral_weights, road_elevation, road_kind, spans_lines
-from .features import Bump, JointGap, JointStep, RoadFeature, SettlementDip
-from .motion import (
-    RUN_IN_TOLERANCE,
-    SpeedProfile,
-    VehiclePass,
-    check_overlap,
-    run_in_approach,
-    shortest_approach,
-)
+from .contact import road_elevation, road_kind
+from .features import Bump, RoadFeature
+from .motion import VehiclePass, check_overlap, run_in_approach, shortest_approach
 from .plan import crossing_duration, fitted_approach, patch_halves, run_extent, wheel_patches
 from .vehicles.model import Vehicle
 
-__all__ = ["RUN_IN_TOLERANCE", "Bump", "JointGap", "JointStep", "RoadFeature", "Scenario",
-           "SettlementDip", "SpeedProfile", "VehiclePass", "lateral_weights",
-           "road_elevation", "run_in_approach", "spans_lines"]
+__all__ = ["Scenario"]
 
 #: default time steps per bump duration (peak tyre force within ~0.2 %, docs/scenarios.md)
 STEPS_PER_BUMP = 20

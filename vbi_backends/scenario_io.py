@@ -21,9 +21,10 @@ import roadsurf as rs
 from roadsurf.checks import check_finite_array, check_positive
 
 from . import builders
+from .motion import VehiclePass, run_in_approach
 from .plan import generated_road_end, road_need
 from .resources import check_crossing, check_road
-from .scenario import Scenario, VehiclePass, run_in_approach
+from .scenario import Scenario
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -31,10 +31,10 @@ import numpy as np
 
 from .. import builders
 from ..builders import wheel_paths
+from ..motion import RUN_IN_TOLERANCE, run_in_approach
 from ..plan import ROAD_MARGIN, batch_key
 from ..plan import road_length as _need_length
 from ..resources import lru_lookup
-from ..scenario import run_in_approach
 from .definition import (
     PLACEMENT_KEYS,
     Study,
@@ -157,7 +157,6 @@ def _passes(study: Study, speed: float, shift: float, deck_end: float) -> list[A
     at ``speed`` (:func:`builders.build_speed_profile`).
     """
     import vbi_backends as vbi
-    from vbi_backends.scenario import RUN_IN_TOLERANCE
 
     out = []
     for i, (tab, (veh, lane, start)) in enumerate(zip(study.vehicles, build_vehicles(study))):
@@ -189,7 +188,7 @@ def _smooth_scenario(study: Study, bridge: Any, approach: float) -> Any:
 
 
 def _run_in(study: Study, speed: float) -> float:
-    """The Scenario's run-in rule (:func:`vbi_backends.scenario.run_in_approach`, m)
+    """The Scenario's run-in rule (:func:`vbi_backends.motion.run_in_approach`, m)
     for the study's vehicles at ``speed`` (opposing vehicles do not count)."""
     return run_in_approach(_passes(study, speed, 0.0, 0.0))
 
