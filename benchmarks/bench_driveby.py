@@ -28,7 +28,7 @@ from _common import machine_header, publish
 from vbi_backends.driveby.benchmark import driveby_study
 from vbi_backends.driveby.dataset import long_table, write_dataset
 from vbi_backends.study import read_metrics, run_study
-from vbi_backends.study.simulation import build_bridge
+from vbi_backends.study.plan import study_bridge
 
 BEGIN, END = "<!-- bench_driveby: begin -->", "<!-- bench_driveby: end -->"
 
@@ -58,7 +58,7 @@ def _run(samples: int, workers: int, folder: Path) -> tuple[float, int]:
     t0 = time.perf_counter()
     run_study(study, folder / "study", workers=workers, figures=False, force=True)
     table = long_table(read_metrics(folder / "study"), cfg.classes, cfg.labels,
-                       float(build_bridge(study).eigen(1)[0][0]))
+                       float(study_bridge(study).eigen(1)[0][0]))
     write_dataset(folder, table)
     return time.perf_counter() - t0, len(table["sample"])
 

@@ -16,8 +16,10 @@ import pytest
 import roadsurf as rs
 import vbi_backends as vbi
 from vbi_backends import builders
+from vbi_backends.builders import wheel_paths
 from vbi_backends.scenario_io import load_scenario, scenario_from_dict
 from vbi_backends.study import StudyError, load_study, read_metrics, run_study, simulation
+from vbi_backends.study.plan import study_bridge, study_vehicles
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -151,7 +153,7 @@ def test_study_paths_resolve_against_the_study_file(tmp_path, monkeypatch):
     monkeypatch.chdir(elsewhere)
     st = load_study("../project/study.toml")        # relative to the working directory
     assert st.base_dir == str(folder)
-    veh, _, _ = simulation.build_vehicles(st)[0]
+    veh, _, _ = study_vehicles(st)[0]
     assert veh.name == "my truck"
     assert run(st, elsewhere / "out").n_ok == 1
 
@@ -180,11 +182,11 @@ def test_both_doors_build_the_same_models_from_the_same_keys(tmp_path):
     sc, _, _ = scenario_from_dict({"bridge": bridge_table,
                                    "vehicle": {"file": "vehicles/truck.toml", "speed": 20.0}},
                                   tmp_path, "sc")
-    br_study = simulation.build_bridge(st)
+    br_study = study_bridge(st)
     # contract (one machine): one builder, the same keys -> the same bits
     np.testing.assert_array_equal(sc.bridge.K.toarray(), br_study.K.toarray())
     np.testing.assert_array_equal(sc.bridge.C.toarray(), br_study.C.toarray())
-    v_study = simulation.build_vehicles(st)[0][0]
+    v_study = study_vehicles(st)[0][0]
     assert builders.vehicle_digest(sc.passes[0].vehicle) == builders.vehicle_digest(v_study)
 
 
@@ -259,9 +261,9 @@ def test_coherence_fit_file_as_a_study_description(tmp_path):
     st = load_study(path)
     assert st.descriptions == ("isotropic", "fit.json")
     task = next(t for t in st.tasks() if t.description == "fit.json")
-    br = simulation.build_bridge(st)
+    br = study_bridge(st)
     road = simulation.road_for(st, task, br)
-    paths = simulation.wheel_paths(simulation.build_vehicles(st)[0][0], 0)
+    paths = wheel_paths(study_vehicles(st)[0][0], 0)
     ref = rs.tracks(rs.ISO8608("C"), paths, road.length, 0.1, coherence=fit,
                     seed=task.seed_sequence(st.seed))
     np.testing.assert_array_equal(road.z, ref.z)
@@ -380,7 +382,7 @@ def test_bridge_matrix_files_resolve_against_the_study_and_are_fingerprinted(
     path.write_text(head + table + "[vehicle]" + rest.split("[vehicle]")[1])
     monkeypatch.chdir(tmp_path / "vehicles")
     st = load_study(path)
-    br = simulation.build_bridge(st)
+    br = study_bridge(st)
     f_imported = br.eigen(2)[0]
     np.testing.assert_allclose(f_imported, beam.eigen(2)[0], rtol=1e-10)   # same matrices
     before = st.fingerprint
@@ -388,7 +390,7 @@ def test_bridge_matrix_files_resolve_against_the_study_and_are_fingerprinted(
     st2 = load_study(path)
     assert st2.fingerprint != before
     # the per-process model cache is keyed by the file content too: f scales with sqrt(K)
-    np.testing.assert_allclose(simulation.build_bridge(st2).eigen(2)[0], 1.1 * f_imported,
+    np.testing.assert_allclose(study_bridge(st2).eigen(2)[0], 1.1 * f_imported,
                                rtol=1e-10)
 
 

@@ -18,7 +18,8 @@ import roadsurf as rs
 from roadsurf.iri import expected_hri, expected_iri, iri_std
 from vbi_backends import builders
 from vbi_backends.study import Study, StudyError
-from vbi_backends.study.simulation import road_for, road_length
+from vbi_backends.study.plan import road_length
+from vbi_backends.study.simulation import road_for
 
 PSD = rs.ISO8608("C")
 OFFSETS = [-0.915, 0.915]       # the H20-44's wheel paths at lane offset 0

@@ -144,7 +144,7 @@ def test_the_cell_scenario_is_the_study_scenario():
     sc = simulation.scenario_for(st, task, None)
     assert sc.approach == cp.approach == 10.0
     assert sc.passes[0].speed == task.speed and sc.passes[0].lane_offset == 0.25
-    assert cp.bridge is simulation.build_bridge(st)
+    assert cp.bridge is study_plan.study_bridge(st)
 
 
 def test_a_defaulted_approach_on_a_short_road_is_the_closed_form():

@@ -42,10 +42,11 @@ def study(**changes) -> Study:
 
 
 def _result(st: Study, backend: str):
-    from vbi_backends.study.simulation import _simulate, build_bridge, road_for
+    from vbi_backends.study.plan import study_bridge
+    from vbi_backends.study.simulation import _simulate, road_for
 
     task = next(t for t in st.tasks() if t.backend == backend)
-    return task, _simulate(st, task, road_for(st, task, build_bridge(st)))
+    return task, _simulate(st, task, road_for(st, task, study_bridge(st)))
 
 
 def _on_deck(res) -> np.ndarray:

@@ -10,7 +10,8 @@ import pytest
 from vbi_backends import builders
 from vbi_backends.scenario_io import scenario_from_dict
 from vbi_backends.study import Study, StudyError, simulate_task
-from vbi_backends.study.simulation import _scenario, build_bridge, road_for, study_approach
+from vbi_backends.study.plan import study_approach, study_bridge
+from vbi_backends.study.simulation import _scenario, road_for
 
 BASE = {
     "study": {"name": "motion", "seed": 3, "samples": 1},
@@ -106,7 +107,7 @@ def test_opposing_vehicle_in_a_study_starts_beyond_the_deck_on_the_road():
     d["vehicles"] = [{"type": "h20_44", "lane_offset": -1.8},
                      {"type": "h20_44", "lane_offset": 1.8, "direction": -1, "start": 2.0}]
     st = Study.from_dict(d)
-    br = build_bridge(st)
+    br = study_bridge(st)
     veh_len = 4.27                                      # H20-44 axle spacing, m
     for task in st.tasks():
         road = road_for(st, task, br)

@@ -1,7 +1,7 @@
 """A sample's road under a vehicle does not change when an unrelated input changes.
 
 Every generated road of a study lies in one frame fixed by the bridge and ``[road]``
-(``simulation.road_frame``) and is drawn for the wheel paths of the task's own vehicles,
+(``study.plan.road_frame``) and is drawn for the wheel paths of the task's own vehicles,
 so editing another grid vehicle (its body mass: another run-in), the speed list (another
 top-speed approach) or adding a lane leaves it bit-identical (same inputs, same seed:
 the reproducibility contract), and so does the task's result.
@@ -18,16 +18,15 @@ import numpy as np
 import pytest
 
 from vbi_backends.study import Study, StudyError, simulate_task
-from vbi_backends.study.simulation import (
+from vbi_backends.study.plan import (
     APPROACH_BOUND,
     ROAD_LEAD,
     ROAD_RUN_OUT,
-    build_bridge,
-    check_models,
-    road_for,
     road_frame,
     study_approach,
+    study_bridge,
 )
+from vbi_backends.study.simulation import check_models, road_for
 from vbi_backends.vehicles import library
 
 BASE = {
@@ -77,7 +76,7 @@ def folders(tmp_path):
 def test_another_vehicles_mass_leaves_the_road_and_the_result_unchanged(folders):
     a = _study(folders[0])
     b = _study(folders[1], body_mass=25000.0)
-    br = build_bridge(a)
+    br = study_bridge(a)
     for s in (0, 1):
         _same_road(road_for(a, _task(a, s), br), road_for(b, _task(b, s), br))
     assert simulate_task(a, _task(a)) == simulate_task(b, _task(b))
@@ -89,7 +88,7 @@ def test_another_vehicles_mass_leaves_the_road_and_the_result_unchanged(folders)
 def test_the_speed_list_leaves_the_road_unchanged(folders):
     a = _study(folders[0])
     b = _study(folders[1], speeds=[20.0, 35.0])     # a faster top speed: a longer run-in
-    br = build_bridge(a)
+    br = study_bridge(a)
     _same_road(road_for(a, _task(a), br), road_for(b, _task(b), br))
     assert study_approach(a) == study_approach(b) == APPROACH_BOUND
     assert simulate_task(a, _task(a)) == simulate_task(b, _task(b))
@@ -98,7 +97,7 @@ def test_the_speed_list_leaves_the_road_unchanged(folders):
 def test_an_added_lane_leaves_the_road_unchanged(folders):
     a = _study(folders[0], lane_offsets=[0.0])
     b = _study(folders[1], lane_offsets=[0.0, 1.83])
-    br = build_bridge(a)
+    br = study_bridge(a)
     ra, rb = road_for(a, _task(a, lane=0.0), br), road_for(b, _task(b, lane=0.0), br)
     _same_road(ra, rb)
     np.testing.assert_allclose(ra.y, [-0.915, 0.915])   # the task's own wheel paths only
@@ -111,7 +110,7 @@ def test_an_added_lane_leaves_the_road_unchanged(folders):
 
 def test_the_frame_is_fixed_by_the_bridge_and_road_table(folders):
     st = _study(folders[0])
-    br = build_bridge(st)
+    br = study_bridge(st)
     x0, length = road_frame(st, br)
     assert (x0, length) == (-ROAD_LEAD, ROAD_LEAD + APPROACH_BOUND + 20.0 + ROAD_RUN_OUT)
     road = road_for(st, _task(st), br)

@@ -14,14 +14,10 @@ import pytest
 
 import roadsurf as rs
 import vbi_backends as vbi
+from vbi_backends.builders import wheel_paths
 from vbi_backends.study import Study, StudyError, run_study, simulate_task
-from vbi_backends.study.simulation import (
-    ROAD_LEAD,
-    ROAD_RUN_OUT,
-    check_models,
-    road_for,
-    wheel_paths,
-)
+from vbi_backends.study.plan import ROAD_LEAD, ROAD_RUN_OUT
+from vbi_backends.study.simulation import check_models, road_for
 
 REAL = {
     "study": {"name": "real", "seed": 99, "samples": 2},
@@ -288,12 +284,8 @@ def test_default_study_approach_is_the_run_in_rule():
     """Without [road] approach the deck starts at APPROACH_BOUND in every road (one road
     per sample for every speed), and each speed starts its vehicles so that they get
     their own run-in v * t_settle (the Scenario's run-in rule) before the deck."""
-    from vbi_backends.study.simulation import (
-        APPROACH_BOUND,
-        _scenario,
-        start_shift,
-        study_approach,
-    )
+    from vbi_backends.study.plan import APPROACH_BOUND, start_shift, study_approach
+    from vbi_backends.study.simulation import _scenario
 
     d = copy.deepcopy(REAL)
     del d["road"]["approach"]

@@ -16,13 +16,8 @@ import pytest
 from scipy import stats
 
 from vbi_backends.study import Study, StudyError, read_metrics, run_study
-from vbi_backends.study.simulation import (
-    _scenario,
-    build_bridge,
-    road_for,
-    road_paths,
-    study_approach,
-)
+from vbi_backends.study.plan import road_paths, study_approach, study_bridge
+from vbi_backends.study.simulation import _scenario, road_for
 from vbi_backends.study.summary import metrics_table, read_csv, summarize
 from vbi_backends.vehicles import library
 
@@ -87,7 +82,7 @@ def test_roads_are_drawn_for_each_tasks_own_wheel_paths(description):
     d["scenario"] = {"tyre_patch": "vehicle"}       # "surface": lines across each patch
     d["road"]["approach"] = 30.0
     st = Study.from_dict(d)
-    br = build_bridge(st)
+    br = study_bridge(st)
     # H20-44 / HS20-44 wheels at +-0.915 m; the union of every entry and lane
     np.testing.assert_allclose(road_paths(st), [-0.915, 0.915, 2.745])
     roads = {t.key: road_for(st, t, br) for t in st.tasks() if t.sample < 2}

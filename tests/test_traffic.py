@@ -153,11 +153,12 @@ STUDY = {
 
 def test_study_traffic_is_drawn_per_sample_and_shared_by_its_tasks():
     from vbi_backends.study import Study, simulate_task
-    from vbi_backends.study.simulation import _scenario, build_bridge, road_for
+    from vbi_backends.study.plan import study_bridge
+    from vbi_backends.study.simulation import _scenario, road_for
 
     st = Study.from_dict(STUDY)
     tr = Traffic.from_dict(STUDY["traffic"])
-    br = build_bridge(st)
+    br = study_bridge(st)
     for s in range(st.samples):
         drawn = tr.draw(st.seed, s)
         tasks = [t for t in st.tasks() if t.sample == s]

@@ -386,6 +386,7 @@ def test_line_patch_does_not_touch_a_surface_strip_or_a_road_without_spectrum():
 
 
 def test_study_tyre_models_read_one_road_and_the_fit_is_paired_with_isotropic():
+    from vbi_backends.study import plan
     from vbi_backends.study import simulation as sim
 
     d = {"study": {"name": "ty", "seed": 4, "samples": 2},
@@ -396,7 +397,7 @@ def test_study_tyre_models_read_one_road_and_the_fit_is_paired_with_isotropic():
          "bridge": {"type": "beam", "spans": [20.0], "n_elements": 10},
          "vehicle": {"type": "h20_44"}}
     st = Study.from_dict(d)
-    br = sim.build_bridge(st)
+    br = plan.study_bridge(st)
     tasks = {(t.sample, t.description, t.tyre): t for t in st.tasks()}
     for desc in st.descriptions:
         a = sim.road_for(st, tasks[(0, desc, "point")], br)
@@ -404,7 +405,7 @@ def test_study_tyre_models_read_one_road_and_the_fit_is_paired_with_isotropic():
         assert a is b                     # one road per sample for every tyre model
         # the road starts at the study's frame lead, before the longest patch's rear
         # edge (half 0.127 m), for every tyre model
-        assert a.x[0] == -sim.ROAD_LEAD and sim.ROAD_LEAD >= 0.127
+        assert a.x[0] == -plan.ROAD_LEAD and plan.ROAD_LEAD >= 0.127
     iso = sim.road_for(st, tasks[(0, "isotropic", "point")], br)
     for desc, model in (("fit", "fit:bessel"), ("fit:exp-power", "fit:exp-power")):
         fit = sim.road_for(st, tasks[(0, desc, "point")], br)

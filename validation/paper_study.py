@@ -70,7 +70,7 @@ def paper_task(study: Any, task: Any) -> dict[str, float]:
     ``[scenario] tyre_patch = "vehicle"`` the ``"surface"`` road is
     ``roadsurf.surface_strip`` under the patches (its wheel-path rows are the
     ``"isotropic"`` tracks). The road lies in the runner's road frame
-    (:func:`vbi_backends.study.simulation.road_frame`: from ``x = -ROAD_LEAD`` to
+    (:func:`vbi_backends.study.plan.road_frame`: from ``x = -ROAD_LEAD`` to
     ``ROAD_RUN_OUT`` past the deck, the deck at ``[road] approach`` or
     ``APPROACH_BOUND``), so a sample's road does not depend on the speed list; each task
     starts its truck ``speed * t_settle`` before the deck (its own run-in rule,
@@ -112,13 +112,13 @@ paper_task.run_cell = paper_cell  # type: ignore[attr-defined]
 def _paper_scenario(study: Any, task: Any, bridge: Any, vehicle: Any) -> Any:
     """The scenario of one paper-study task (the road rule of :func:`paper_task`)."""
     import vbi_backends as vbi
-    from vbi_backends.study.simulation import APPROACH_BOUND, ROAD_LEAD, ROAD_RUN_OUT
+    from vbi_backends.study.plan import APPROACH_BOUND, ROAD_LEAD, ROAD_RUN_OUT
 
     vtab = study.vehicles[0] if hasattr(study, "vehicles") else study.vehicle
     if vtab.get("type") != "h20_44":
         raise ValueError(f"[vehicle] type must be 'h20_44' for this study; got {vtab!r}")
     lane = float(vtab.get("lane_offset", 0.0))
-    # the study's road frame (vbi_backends.study.simulation.road_frame): the deck at
+    # the study's road frame (vbi_backends.study.plan.road_frame): the deck at
     # [road] approach or APPROACH_BOUND, whatever the speeds (one road per sample)
     approach = float(study.road.get("approach", APPROACH_BOUND))
     dx = float(study.road.get("dx", 0.05))

@@ -62,7 +62,7 @@ def load(path: str | None) -> tuple[Any, Any]:
 def run(args: argparse.Namespace) -> int:
     from vbi_backends.driveby.dataset import long_table, write_dataset, write_scorecard
     from vbi_backends.study import StudyError, read_metrics, run_study
-    from vbi_backends.study.simulation import build_bridge
+    from vbi_backends.study.plan import study_bridge
 
     if args.template:
         sys.stdout.write(template_path().read_text(encoding="utf-8"))
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    f_healthy = float(build_bridge(study).eigen(1)[0][0])
+    f_healthy = float(study_bridge(study).eigen(1)[0][0])
     table = long_table(read_metrics(out / "study"), cfg.classes, cfg.labels, f_healthy)
     write_dataset(out, table)
     write_scorecard(out, table, classes=cfg.classes, labels=cfg.labels, f_healthy=f_healthy,

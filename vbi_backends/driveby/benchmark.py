@@ -278,9 +278,10 @@ def driveby_task(study: Any, task: Any, *, config: Mapping[str, Any]) -> dict[st
     import vbi_backends as vbi
 
     from ..study import simulation
+    from ..study.plan import study_bridge
 
     cfg = parse_config(config)
-    base = simulation.build_bridge(study)
+    base = study_bridge(study)
     f_healthy = float(base.eigen(1)[0][0])
     band = cfg.band or (0.6 * f_healthy, 1.4 * f_healthy)
     sensor = Accelerometer.from_table(cfg.sensor)

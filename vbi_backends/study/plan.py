@@ -46,15 +46,11 @@ __all__ = [
     "APPROACH_BOUND",
     "DEFAULT_DX",
     "ROAD_LEAD",
-    "ROAD_MARGIN",
     "ROAD_RUN_OUT",
     "CellPlan",
     "Outputs",
     "RoadPlan",
     "TaskPlan",
-    "build_bridge",
-    "build_vehicle",
-    "build_vehicles",
     "cell_key",
     "cell_plan",
     "check_road_frame",
@@ -67,10 +63,12 @@ __all__ = [
     "road_plan",
     "start_shift",
     "study_approach",
+    "study_bridge",
+    "study_vehicle",
+    "study_vehicles",
     "task_study",
     "traffic_tables",
     "variants",
-    "wheel_paths",
 ]
 
 DEFAULT_DX = 0.05
@@ -105,7 +103,7 @@ def _bridge_cached(spec: str, base_dir: str) -> Any:
     return br
 
 
-def build_bridge(study: Study) -> Any:
+def study_bridge(study: Study) -> Any:
     """The study's bridge (cached per process; do not modify it)."""
     return _bridge_cached(_key(study.bridge, study.base_dir), study.base_dir)
 
@@ -132,7 +130,7 @@ def _vehicle_cached(spec: str, label: str, base_dir: str) -> Any:
         raise StudyError(str(exc)) from None
 
 
-def build_vehicles(study: Study) -> list[tuple[Any, float, float]]:
+def study_vehicles(study: Study) -> list[tuple[Any, float, float]]:
     """The study's vehicles as ``(vehicle, lane_offset, start)`` (m), cached per process."""
     out = []
     for i, tab in enumerate(study.vehicles):
@@ -142,9 +140,9 @@ def build_vehicles(study: Study) -> list[tuple[Any, float, float]]:
     return out
 
 
-def build_vehicle(study: Study) -> tuple[Any, float]:
+def study_vehicle(study: Study) -> tuple[Any, float]:
     """The first vehicle of the study and its lane offset (m)."""
-    veh, lane, _ = build_vehicles(study)[0]
+    veh, lane, _ = study_vehicles(study)[0]
     return veh, lane
 
 
@@ -159,7 +157,7 @@ def _passes(study: Study, speed: float, shift: float, deck_end: float) -> list[A
     import vbi_backends as vbi
 
     out = []
-    for i, (tab, (veh, lane, start)) in enumerate(zip(study.vehicles, build_vehicles(study))):
+    for i, (tab, (veh, lane, start)) in enumerate(zip(study.vehicles, study_vehicles(study))):
         label = "[vehicle]" if len(study.vehicles) == 1 else f"vehicles[{i}]"
         direction = int(tab.get("direction", 1))
         if direction > 0:
@@ -273,7 +271,7 @@ def _traffic_cached(spec: str, base_dir: str, seed: int, sample: int
 
 
 def _approach_one(study: Study) -> float:
-    opposing = [v.length for (v, _, _), tab in zip(build_vehicles(study), study.vehicles)
+    opposing = [v.length for (v, _, _), tab in zip(study_vehicles(study), study.vehicles)
                 if tab.get("direction", 1) < 0]        # they leave the deck onto the approach
     return max([_run_in(study, max(study.speeds)), *opposing])
 
@@ -346,7 +344,7 @@ def road_paths(study: Study, sample: int | None = None) -> np.ndarray:
     vehicle of every grid entry and lane offset (:func:`vbi_backends.builders.wheel_paths`; with
     ``[traffic]``: of ``sample``'s platoon)."""
     return np.unique(np.concatenate([wheel_paths(v, lane) for var in variants(study, sample)
-                                     for v, lane, _ in build_vehicles(var)]))
+                                     for v, lane, _ in study_vehicles(var)]))
 
 
 def road_length(study: Study, bridge: Any, sample: int | None = None) -> float:
@@ -367,7 +365,7 @@ def road_length(study: Study, bridge: Any, sample: int | None = None) -> float:
 def _length_one(variant: Study, bridge: Any, approach: float, half: float) -> float:
     """:func:`road_length` of one vehicle entry x lane, without the patch margins."""
     deck_end = approach + bridge.length
-    ahead = [(v.length, s, 1.0) for (v, _, s), tab in zip(build_vehicles(variant),
+    ahead = [(v.length, s, 1.0) for (v, _, s), tab in zip(study_vehicles(variant),
                                                           variant.vehicles)
              if tab.get("direction", 1) > 0]
     length = _need_length(deck_end, ahead) if ahead else 0.0
@@ -502,10 +500,10 @@ def _build_road_plan(study: Study, task: Task, bridge: Any) -> RoadPlan:
 def road_plan(study: Study, task: Task, bridge: Any = None, *, study_id: str | None = None
               ) -> RoadPlan:
     """The :class:`RoadPlan` of ``task``'s vehicle entry and lane (with ``[traffic]``
-    its sample) on ``bridge`` (default :func:`build_bridge`), built once per process
+    its sample) on ``bridge`` (default :func:`study_bridge`), built once per process
     (the plan holds the bridge, so its identity stays a valid key); ``study_id``: the
     study's key if already computed."""
-    bridge = build_bridge(study) if bridge is None else bridge
+    bridge = study_bridge(study) if bridge is None else bridge
     key = ("road", study_id or _study_id(study), id(bridge), task.vehicle, task.lane,
            task.sample if study.traffic else None)
     return _cached(key, lambda: _build_road_plan(study, task, bridge))
@@ -538,7 +536,7 @@ class CellPlan:
 
 
 def _build_cell_plan(study: Study, task: Task) -> CellPlan:
-    bridge = build_bridge(study)
+    bridge = study_bridge(study)
     approach = study_approach(study, task.sample)
     passes = _passes(task_study(study, task), task.speed,
                      start_shift(study, task.speed, task), approach + bridge.length)
@@ -611,7 +609,7 @@ def plan_task(study: Study, task: Task) -> TaskPlan:
     """The :class:`TaskPlan` of ``task`` (its cell's :func:`cell_plan` and
     :func:`road_plan`, built once per process, with the task's own road seed)."""
     sid, seed = _study_id(study), task.seed_sequence(study.seed)
-    road = road_plan(study, task, build_bridge(study), study_id=sid)
+    road = road_plan(study, task, study_bridge(study), study_id=sid)
     if road.frame_error is not None and task.description not in builders.MEASURED_DESCRIPTIONS:
         raise StudyError(road.frame_error)      # before the crossing, as the road is drawn
     return TaskPlan(cell_plan(study, task, study_id=sid), road, task.description, seed,

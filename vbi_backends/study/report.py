@@ -488,9 +488,9 @@ def _vehicle_lines(study: Study) -> list[str]:
 def study_span(study: Study) -> float:
     """The span used for the code allowances, m: the longest span of a beam-like bridge
     (``spans``), else the deck length (:attr:`Bridge.length`)."""
-    from .simulation import build_bridge
+    from .plan import study_bridge
 
-    br = build_bridge(study)
+    br = study_bridge(study)
     spans = np.atleast_1d(np.asarray(getattr(br, "spans", ()), dtype=float))
     return float(spans.max()) if spans.size else float(br.length)
 
@@ -514,13 +514,13 @@ def _code_allowance_lines(study: Study, rows: Sequence[dict[str, Any]]) -> list[
     of samples whose DAF exceeds each code factor. Empty when the study has no DAF column.
     """
     from .. import codes
-    from .simulation import build_bridge
+    from .plan import study_bridge
 
     daf_cols = [(q, p) for q in study.quantities if q.startswith("daf_") for p in study.points]
     if not daf_cols:
         return []
     span = study_span(study)
-    length = float(build_bridge(study).length)
+    length = float(study_bridge(study).length)
     allow = codes.code_allowances(span)
     lines = ["## Code dynamic allowances", "",
              f"Factors on the static load effect (`1 + IM`) at the span L = {span:g} m "

@@ -37,40 +37,30 @@ from .definition import (
     is_fit_description,
     road_psd,
 )
-from .plan import (  # noqa: F401  (APPROACH_BOUND ... ROAD_RUN_OUT: the study's road frame)
-    APPROACH_BOUND,
+from .plan import (
     DEFAULT_DX,
     ROAD_LEAD,
-    ROAD_MARGIN,
-    ROAD_RUN_OUT,
-    CellPlan,
     RoadPlan,
     TaskPlan,
     _passes,
-    build_bridge,
-    build_vehicle,
-    build_vehicles,
     cell_plan,
     check_road_frame,
-    frame_approach,
     plan_scenario,
     plan_task,
-    road_frame,
     road_length,
     road_paths,
     road_plan,
     start_shift,
     study_approach,
+    study_bridge,
+    study_vehicles,
     task_study,
     variants,
-    wheel_paths,
 )
 
-__all__ = ["build_bridge", "build_vehicle", "build_vehicles", "check_models",
-           "check_road_frame", "fitted_coherence", "frame_approach", "measured_road",
-           "metric_value", "metrics_of", "road_for", "road_frame", "road_length",
-           "run_simulation", "run_simulations", "scenario_for", "start_shift",
-           "study_approach", "task_output", "track_separations", "wheel_paths"]
+__all__ = ["check_models", "fitted_coherence", "measured_road", "metric_value", "metrics_of",
+           "plan_road", "road_for", "run_plans", "run_simulation", "run_simulations",
+           "scenario_for", "task_output", "track_separations"]
 
 #: Lateral spacing of the surface lines under a tyre patch ("surface" description), m.
 SURFACE_DY = 0.05
@@ -249,7 +239,7 @@ def _scenario(study: Study, task: Task, road: Any) -> Any:
 def scenario_for(study: Study, task: Task, road: Any, bridge: Any = None) -> Any:
     """The :class:`~vbi_backends.Scenario` of ``task`` on ``road`` (:func:`road_for`).
 
-    ``bridge`` replaces the study's bridge (default :func:`build_bridge`) by one of the
+    ``bridge`` replaces the study's bridge (default :func:`study_bridge`) by one of the
     same geometry, e.g. a damaged copy (:mod:`vbi_backends.damage`).
     """
     plan = cell_plan(study, task)
@@ -435,9 +425,9 @@ def check_models(study: Study) -> None:
         if study.elements:
             from vbi_backends.section_forces import check_elements
 
-            check_elements(build_bridge(study), study.elements, "[outputs] elements")
+            check_elements(study_bridge(study), study.elements, "[outputs] elements")
         else:
-            build_bridge(study)
+            study_bridge(study)
         for b in study.backends:
             cls = vbi.get_backend(b)
             with warnings.catch_warnings():
@@ -451,19 +441,19 @@ def check_models(study: Study) -> None:
         approach = study_approach(study)
         need = max(start + v.length if tab.get("direction", 1) > 0 else v.length
                    for var in variants(study)
-                   for (v, _, start), tab in zip(build_vehicles(var), var.vehicles))
+                   for (v, _, start), tab in zip(study_vehicles(var), var.vehicles))
         if approach < need:
             raise StudyError(f"[road] approach must be >= start + vehicle length "
                              f"({need:g} m) so that every vehicle starts off the deck; "
                              f"got {approach:g}")
         if any(d not in builders.MEASURED_DESCRIPTIONS for d in study.descriptions):
-            check_road_frame(study, build_bridge(study))
+            check_road_frame(study, study_bridge(study))
         n_extra = len(study.vehicle_axis) * len(study.lane_axis) * len(study.tyre_axis)
         # sample 0: every vehicle entry x lane x tyre
         for task in itertools.islice(study.iter_tasks(), n_extra):
             _scenario(study, task, None).time_step()
         if any(d in builders.MEASURED_DESCRIPTIONS for d in study.descriptions):
-            bridge = build_bridge(study)
+            bridge = study_bridge(study)
             paths = road_paths(study)
             try:
                 builders.measured_lines(measured_road(study).tracks, paths,

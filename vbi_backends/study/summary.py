@@ -24,7 +24,7 @@ vehicle entry at the same speed, description, backend, lane and sample (columns
 ``reference_vehicle, n_pairs_vehicle, vdiff_*``) and against the reference lane
 offset at the same speed, description, backend, vehicle and sample (``reference_lane,
 n_pairs_lane, ldiff_*``): every task of a sample runs on the same road (generated for
-the union of the wheel paths, :func:`vbi_backends.study.simulation.road_paths`).
+the union of the wheel paths, :func:`vbi_backends.study.plan.road_paths`).
 
 With ``[grid] tyres`` both tables get the column ``tyre`` (its label,
 :func:`~vbi_backends.study.definition.tyre_label`) after the grid columns, and the

@@ -149,7 +149,7 @@ def _validate_simulation(study: Study) -> None:
         would need more memory than :func:`vbi_backends.resources.memory_limit`.
     """
     from ..resources import check_crossing, check_road
-    from .plan import DEFAULT_DX, build_bridge, road_frame, road_length, road_paths
+    from .plan import DEFAULT_DX, road_frame, road_length, road_paths, study_bridge
     from .simulation import _scenario, check_models
 
     check_models(study)
@@ -157,7 +157,7 @@ def _validate_simulation(study: Study) -> None:
     # the road of a sample covers the wheel paths of EVERY vehicle entry and lane offset
     paths = road_paths(study, 0 if study.traffic else None)
     try:
-        br = build_bridge(study)
+        br = study_bridge(study)
         length = max(road_frame(study, br)[1],      # generated roads: the frame
                      road_length(study, br, 0 if study.traffic else None))
         check_road(length, float(study.road.get("dx", DEFAULT_DX)), len(paths))
