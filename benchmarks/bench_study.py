@@ -31,7 +31,7 @@ from pathlib import Path
 from _common import busy_seconds, machine_header, make_study, publish, study_base
 
 from vbi_backends.study import Study, StudyStore, TaskOutcome, run_study, synthetic_task
-from vbi_backends.study.runner import task_identity
+from vbi_backends.study.identity import task_identity
 from vbi_backends.study.tasks import simulate_task
 
 RESULTS = Path(__file__).with_name("RESULTS.md")

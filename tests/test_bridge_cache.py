@@ -52,7 +52,7 @@ def test_band_factor_is_cached_by_content_read_only_and_solves():
     import scipy.linalg as sla
     import scipy.sparse.linalg as spla
 
-    from vbi_backends.backends._solver import band_cholesky
+    from vbi_backends.backends.factors import band_cholesky
 
     br = _beam(40)
     a = (br.K + 1e4 * br.M).tocsr()

@@ -150,10 +150,10 @@ def _top_level_names(tree: ast.Module) -> tuple[list[str], set[str], dict[str, s
         elif isinstance(node, (ast.Assign, ast.AnnAssign)):
             targets = node.targets if isinstance(node, ast.Assign) else [node.target]
             for t in targets:
-                if isinstance(t, ast.Name):
-                    defined.add(t.id)
-                    if t.id == "__all__":
-                        public = list(ast.literal_eval(node.value))
+                names = t.elts if isinstance(t, ast.Tuple) else [t]   # a, b = 1, 2
+                defined.update(n.id for n in names if isinstance(n, ast.Name))
+                if isinstance(t, ast.Name) and t.id == "__all__":
+                    public = list(ast.literal_eval(node.value))
         elif isinstance(node, ast.ImportFrom):
             for a in node.names:
                 imported[a.asname or a.name] = "." * node.level + (node.module or "")
@@ -171,6 +171,36 @@ def test_each_public_name_has_one_home(path):
         own = [n for n in public if imported.get(n, "").startswith(".")
                and not imported[n].startswith("..")]
         assert own == public, f"{path}: names not from its own modules: {set(public) - set(own)}"
+
+
+#: the documented compatibility face of the builder layer (DESIGN.md names ``registry``)
+VBI_FACES = {"registry.py"}
+
+
+@pytest.mark.parametrize("path", sorted(VBI.rglob("*.py")), ids=lambda p: str(p.relative_to(VBI)))
+def test_each_vbi_backends_name_has_one_home(path):
+    # a module's __all__ lists only what it defines; the package faces (__init__) and the
+    # documented registry face re-export
+    if path.name == "__init__.py" or path.relative_to(VBI).as_posix() in VBI_FACES:
+        return
+    public, defined, _ = _top_level_names(ast.parse(path.read_text(encoding="utf-8")))
+    assert not [n for n in public if n not in defined], \
+        f"{path.relative_to(ROOT)} re-exports {[n for n in public if n not in defined]}"
+
+
+def test_vbi_backends_faces_export_names_of_their_homes():
+    # a class or function a face re-exports is public in the module that defines it
+    import importlib
+
+    for path in sorted(VBI.rglob("__init__.py")):
+        face = importlib.import_module(_module_name(path, VBI))
+        for name in getattr(face, "__all__", ()):
+            obj = getattr(face, name)
+            if not (isinstance(obj, type) or callable(obj)) or obj.__module__ == face.__name__:
+                continue
+            home = importlib.import_module(obj.__module__)
+            assert name in getattr(home, "__all__", ()), \
+                f"{face.__name__}.{name}: not in the __all__ of its home {home.__name__}"
 
 
 def _is_private(name: str) -> bool:

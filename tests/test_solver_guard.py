@@ -17,8 +17,8 @@ def test_factor_estimate_is_the_band_size():
     # nnz of the LAPACK band factor is n (bw + 1) exactly: compare with a real factor
     a = sp.diags([np.full(49, -1.0), np.full(50, 4.0), np.full(49, -1.0)], [-1, 0, 1])
     a = (a + sp.diags([np.full(45, -0.5), np.full(45, -0.5)], [-5, 5])).tocsr()
-    _, L = _solver.band_cholesky(a)
-    nnz, need = _solver.factor_estimate(50, L.shape[0] - 1)
+    _, L = factors.band_cholesky(a)
+    nnz, need = factors.factor_estimate(50, L.shape[0] - 1)
     assert nnz == L.size == 50 * 6
     assert need == 3 * 8 * nnz
 

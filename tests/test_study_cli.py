@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from vbi_backends.cli import main as MAIN
-from vbi_backends.study import StudyError, load_study, run_study, runner
+from vbi_backends.study import StudyError, identity, load_study, run_study, runner
 from vbi_backends.study.tasks import synthetic_task
 
 MAIN_CODE = "import sys; from vbi_backends.cli import main; sys.exit(main())"
@@ -522,7 +522,7 @@ def test_resuming_results_of_other_code_is_refused(tmp_path, monkeypatch):
     out = tmp_path / "out"
     first = _run(toml, out)
     assert first.n_ran == first.n_tasks > 0
-    assert _meta(out)["code"] == runner.code_identity(synthetic_task)
+    assert _meta(out)["code"] == identity.code_identity(synthetic_task)
     assert _run(toml, out).n_skipped == first.n_tasks      # the same code resumes
     monkeypatch.setattr(runner, "code_identity", lambda task_fn=None: OTHER_CODE)
     with pytest.raises(StudyError, match=r"computed by other code \(roadsurf-vbi 0\.1"):
@@ -558,12 +558,12 @@ def test_code_identity_covers_the_task_module(tmp_path, monkeypatch):
     mod.write_text("def task(study, task):\n    return {'x': 1.0}\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     fn = importlib.import_module("my_study_task").task
-    a = runner.code_identity(fn)
-    assert a.startswith("roadsurf-vbi ") and a != runner.code_identity()
+    a = identity.code_identity(fn)
+    assert a.startswith("roadsurf-vbi ") and a != identity.code_identity()
     mod.write_text(mod.read_text() + "# edited\n")
-    assert runner.code_identity(fn) != a                   # an edited task module
+    assert identity.code_identity(fn) != a                   # an edited task module
     # a task function inside the packages adds nothing: the packages' digest covers it
-    assert runner.code_identity(synthetic_task) == runner.code_identity()
+    assert identity.code_identity(synthetic_task) == identity.code_identity()
     sys.modules.pop("my_study_task", None)
 
 

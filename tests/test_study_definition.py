@@ -7,8 +7,9 @@ import copy
 import numpy as np
 import pytest
 
+from vbi_backends.builders import METRICS
 from vbi_backends.study import DESCRIPTIONS, Study, StudyError, demo_study_path, load_study
-from vbi_backends.study.definition import DEFAULT_QUANTITIES, METRICS
+from vbi_backends.study.definition import DEFAULT_QUANTITIES
 
 BASE = {
     "study": {"name": "t", "seed": 11, "samples": 3},

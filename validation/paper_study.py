@@ -312,7 +312,8 @@ def run(out: Path, figures: Path, *, quick: bool, workers: int | None = None,
                                   write_outputs=False, progress=False,
                                   mp_context=None if executor is not None else "spawn")
             timings[(bridge, cl)] = time.perf_counter() - t0
-            store = st.StudyStore(folder, study, st.runner.task_identity(paper_task))
+            task_id = require("vbi_backends.study.identity").task_identity(paper_task)
+            store = st.StudyStore(folder, study, task_id)
             try:
                 rows = st.summary.with_task_fields(study, store.rows(study.tasks()))
                 for k, el in store.conn.execute("SELECT key, elapsed FROM tasks"):

@@ -38,7 +38,7 @@ from validation import (  # noqa: F401
 )
 from validation import harness as H
 from validation import report as R
-from vbi_backends.study.runner import default_workers
+from vbi_backends.study.pool import default_workers
 
 
 def main(argv: list[str] | None = None) -> int:

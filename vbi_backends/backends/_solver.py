@@ -96,10 +96,9 @@ import scipy.sparse.linalg as spla
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
 from .base import SimulationOutput
-from .factors import Factor, band_cholesky, check_solver, factor_estimate, factorise
+from .factors import Factor, check_solver, factorise
 
-__all__ = ["band_cholesky", "default_output_points", "factor_estimate", "solve_coupled",
-           "solve_coupled_batch"]
+__all__ = ["default_output_points", "solve_coupled", "solve_coupled_batch"]
 
 _STORE_LIMIT = 2_000_000  # bridge DOF history kept when nt * n_dof is below this
 _CACHE_LIMIT = 25_000_000  # whole-run influence columns when n_touched * n_dof is below this

@@ -29,7 +29,7 @@ from ..scenario import Scenario
 from .base import SimulationOutput
 from .coupled_fem import CoupledFEMBackend, check_mesh
 
-__all__ = ["ModalBackend", "ModalBridge"]
+__all__ = ["ModalBackend"]
 
 _MODAL_CACHE_ITEMS = 4  # reduced bridges kept per bridge object (least recently used out)
 

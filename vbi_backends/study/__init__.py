@@ -21,16 +21,16 @@ confidence intervals), :mod:`.report` (CSV, Markdown, figures),
 
 from __future__ import annotations
 
+from ..builders import DESCRIPTIONS, METRICS
 from .definition import (
-    DESCRIPTIONS,
-    METRICS,
     Study,
     StudyError,
     Task,
     demo_study_path,
     load_study,
 )
-from .runner import Progress, StudyRun, execute_batch, execute_task, run_study
+from .progress import Progress
+from .runner import StudyRun, execute_batch, execute_task, run_study
 from .store import StudyStore, TaskOutcome, read_failures
 from .summary import (
     PairedDifference,

@@ -43,9 +43,7 @@ except ImportError:  # pragma: no cover - Python 3.10 (the tomli dependency)
 
 __all__ = [
     "DEFAULT_FIT_MODEL",
-    "DESCRIPTIONS",
     "FIT_DESCRIPTION",
-    "METRICS",
     "Study",
     "StudyError",
     "Task",

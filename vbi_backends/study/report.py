@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from .definition import METRICS, Study, metric_name
+from ..builders import METRICS
+from .definition import Study, metric_name
 from .store import StudyStore, file_sha256
 from .summary import csv_text, metrics_table, summarize, with_task_fields
 

@@ -47,18 +47,14 @@ from .store import StudyStore, TaskOutcome
 
 __all__ = [
     "CELL_BATCH",
-    "Progress",
     "StudyRun",
     "cell_function",
     "cell_key",
     "check_grid_size",
-    "code_identity",
-    "default_workers",
     "execute_batch",
     "execute_task",
     "prepare_task",
     "run_study",
-    "task_identity",
 ]
 
 
