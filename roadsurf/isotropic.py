@@ -374,7 +374,7 @@ class IsotropicSpectrum:
         lo, hi = self.n_min, self.n_outer
         s = np.linspace(0.0, 1.0, 2001)
         k = np.concatenate([
-            np.geomspace(lo, hi, 8001),   # 4x the former density: the band is 8x wider
+            np.geomspace(lo, hi, 8001),   # dense: the band runs to n_outer (default 8 n_max)
             lo + (hi - lo) * 0.5 * s**2,                     # graded at n_min
             hi - (hi - lo) * 0.5 * s**2,                     # graded at n_outer (sqrt law)
             self._a[1:], [self.n_max],
@@ -559,7 +559,7 @@ def outer_band(psd: RoadPSD, n_outer: float | None = None) -> float:
         The line spectrum (its reporting band ``[n_min, n_max]``).
     n_outer : float, optional
         Requested outer wavenumber, cycles/m, ``>= n_max`` (``n_max`` itself gives
-        the former hard band-limited 2D spectrum). Default
+        the hard band-limited 2D spectrum). Default
         ``DEFAULT_OUTER_FACTOR * n_max`` (``inf`` when ``n_max = inf``).
 
     Returns
@@ -612,7 +612,7 @@ def isotropic_spectrum(psd: RoadPSD, n_outer: float | None = None) -> IsotropicS
         Outer wavenumber of the 2D spectrum, cycles/m (``>= n_max``): ``Gd``'s
         last power-law piece is continued from ``n_max`` to ``n_outer`` (module
         docstring). Default ``8 n_max`` (:data:`DEFAULT_OUTER_FACTOR`);
-        ``n_outer = psd.n_max`` gives the former hard band-limited spectrum.
+        ``n_outer = psd.n_max`` gives the hard band-limited spectrum.
 
     Returns
     -------

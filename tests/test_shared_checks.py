@@ -88,3 +88,53 @@ def test_randomization_row_kernel_within_the_uniform_rule():
     np.testing.assert_allclose(evaluate_modes(modes, x, [0.0])[0],
                                evaluate_modes(modes, x, np.zeros_like(x), grid=False),
                                rtol=0, atol=1e-12 * np.abs(points).max())
+
+
+
+def _vbi_speed_profile() -> None:
+    from vbi_backends.motion import SpeedProfile
+
+    SpeedProfile(t=[0.0, 1.0, 1.0], v=[10.0, 9.0, 8.0])
+
+
+def _vbi_road(y: list[float] | None) -> None:
+    import types
+
+    from vbi_backends.contact import road_kind
+
+    x = [0.0, 0.2, 0.1] if y is None else [0.0, 0.1, 0.2]
+    z = np.zeros(3) if y is None else np.zeros((len(y), 3))
+    road_kind(types.SimpleNamespace(x=x, z=z) if y is None
+              else types.SimpleNamespace(x=x, y=y, z=z))
+
+
+def _vbi_offsets_road() -> None:
+    from vbi_backends.scenario_io import scenario_from_dict
+
+    scenario_from_dict({"bridge": {"type": "beam", "spans": [20.0], "EI": 3.0e10,
+                                   "mass_per_length": 15000.0, "n_elements": 10},
+                        "passes": [{"type": "h20_44", "speed": 18.0}],
+                        "road": {"class": "C", "seed": 4, "offsets": [0.9, -0.9]}})
+
+
+def _vbi_backward_axle() -> None:
+    import types
+
+    from vbi_backends.driveby.signals import axle_residual
+
+    t = np.linspace(0.0, 1.0, 11)
+    x = np.column_stack([10.0 - t, 6.0 - t])              # both axles move backwards (-x)
+    axle_residual(types.SimpleNamespace(t=t, wheel_x=x), np.zeros((t.size, 2)), 0, 1)
+
+
+@pytest.mark.parametrize("call, name", [
+    (_vbi_speed_profile, "SpeedProfile t"),
+    (lambda: _vbi_road(None), "road.x"),
+    (lambda: _vbi_road([0.9, -0.9]), "road.y"),
+    (_vbi_offsets_road, "offsets"),
+    (_vbi_backward_axle, r"res.wheel_x\[:, rear\]"),
+])
+def test_vbi_backends_sites_use_the_one_increasing_message(call, name):
+    with pytest.raises(ValueError, match=rf"{name} must be strictly increasing \(.*\); "
+                                         r".*\[\d+\] = .* follows "):
+        call()

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 import roadsurf as rs
-from roadsurf.checks import check_finite_array, check_positive
+from roadsurf.checks import check_finite_array, check_increasing, check_positive
 
 from . import builders
 from .motion import VehiclePass, run_in_approach
@@ -135,9 +135,10 @@ def _check_offsets(value: Any, paths: np.ndarray, where: str) -> list[float]:
     (one wheel path); the same profile under several wheel paths is
     ``coherence = "identical"``."""
     off = check_finite_array(where, value, ndim=1)
-    if off.size == 0 or np.any(np.diff(off) <= 0):
+    if off.size == 0:
         raise ValueError(f"{where} must be a non-empty list of increasing lateral offsets "
                          f"(m); got {value!r}")
+    check_increasing(where, off, unit="m, lateral offsets", hint=f"; got {value!r}")
     if off.size == 1 and not np.allclose(paths, off[0], rtol=0, atol=1e-9):
         raise ValueError(
             f"{where} = {value!r} is one profile, which every wheel would read, but the "

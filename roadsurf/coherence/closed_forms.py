@@ -25,7 +25,7 @@ __all__ = ["ModelSpec", "coherence_models", "get_model", "model_spec"]
 # the 2D spectrum continued to n_outer = 8 n_max the isotropic coherence is the
 # Matern form to 0.0012 (w = 2) on the reporting band; ``edge-matern`` (the
 # asymptotic correction for a hard cut AT n_max, in r = n/n_max) fits it no better
-# (0.0012, its c's -> 0) and is kept only for the former hard-band spectrum.
+# (0.0012, its c's -> 0) and is kept only for the hard-band spectrum (n_outer = n_max).
 
 def _f_bessel(x: np.ndarray, r: np.ndarray, w: float = 2.0) -> np.ndarray:
     return matern_coherence(x, w)
@@ -139,7 +139,7 @@ _MODELS: dict[str, ModelSpec] = {
         "y = x sqrt(1-r^2)/r = 2 pi b sqrt(n_max^2 - n^2)",
         "this project (docs/coherence.md): three-term asymptotic expansion, in "
         "1/(2 pi b n_max), of the exact correction of a power law cut hard at n_max to the "
-        "Matern coherence; c0 = c1 = c2 = 1 in theory. Only useful for the former hard-band "
+        "Matern coherence; c0 = c1 = c2 = 1 in theory. Only useful for the hard-band "
         "2D spectrum (isotropic_spectrum(psd, n_outer=psd.n_max)); with the default outer "
         "band the coherence is the bessel form",
         {"w": {"value": 2.0, "min": 0.2, "max": 8.0},

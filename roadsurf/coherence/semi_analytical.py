@@ -209,7 +209,7 @@ def cross_psd(psd: RoadPSD, n: Any, b: Any, *, method: str = "auto",
         is not propagated and reported as NaN).
     n_outer : float, optional
         Outer wavenumber of the 2D spectrum, cycles/m (default ``8 n_max``;
-        ``n_max`` gives the former hard-band result); see
+        ``n_max`` gives the hard-band result); see
         :func:`roadsurf.isotropic_spectrum`.
 
     Returns

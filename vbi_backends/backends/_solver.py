@@ -69,7 +69,7 @@ deck loads; the static correction of a reduced bridge does not cover deck loads)
 Static correction of a reduced bridge
 -------------------------------------
 A reduced bridge (the ``modal`` backend's
-:class:`~vbi_backends.backends.modal.ModalBridge`) with a true attribute
+:class:`~vbi_backends.bridges.modal.ModalBridge`) with a true attribute
 ``static_correction`` supplies ``static_correction_terms(x, y, on_deck, ox, oy, mx)``:
 per step the residual flexibility ``R`` between the wheels (``N_w R N_j^T``,
 ``(nt, nw, nw)``) and between the outputs and the wheels (``(nt, n_out, nw)``,

@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 import scipy.signal as sig
 
+from roadsurf.checks import check_increasing
+
 from ..result import Result, contact_model, tyre_compression
 
 __all__ = ["axle_pairs", "axle_residual", "band_pass", "contact_point_from_accelerations",
@@ -150,8 +152,8 @@ def axle_residual(res: Result, cp: np.ndarray, front: int, rear: int) -> np.ndar
         reached the front wheel's position by the end of the record.
     """
     xf, xr = res.wheel_x[:, front], res.wheel_x[:, rear]
-    if np.any(np.diff(xr) <= 0):
-        raise ValueError("axle_residual needs a vehicle moving forward (+x) at every step")
+    check_increasing("res.wheel_x[:, rear]", xr, unit="m", hint="; axle_residual needs a "
+                     "vehicle moving forward (+x) at every step")
     t_rear = np.interp(xf, xr, res.t, left=np.nan, right=np.nan)
     rear_there = np.interp(t_rear, res.t, cp[:, rear])
     out = cp[:, front] - rear_there

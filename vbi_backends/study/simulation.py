@@ -105,7 +105,8 @@ def road_for(study: Study, task: Task, bridge: Any) -> Any:
     :data:`ROAD_CACHE_BYTES`; :func:`~vbi_backends.resources.lru_lookup`), by every input
     of the generation (the ``[road]`` table, description, paths, length, dx, patch,
     seed), since every speed and backend of a sample needs the same road (a 2D
-    ``"surface"`` strip takes ~0.3 s); their arrays are read-only.
+    ``"surface"`` strip is the costliest: benchmarks/RESULTS.md, "2D surfaces"); their
+    arrays are read-only.
 
     Raises
     ------
