@@ -59,11 +59,13 @@ def code_identity(task_fn: TaskFn | None = None) -> str:
         h.update(Path(path).read_bytes())
     return f"roadsurf-vbi {vbi_backends.__version__}, sources {h.hexdigest()}"
 
+
 def _package_roots() -> tuple[Path, ...]:
     import roadsurf
     import vbi_backends
 
     return tuple(Path(m.__file__).resolve().parent for m in (roadsurf, vbi_backends))
+
 
 @functools.lru_cache(maxsize=1)
 def _packages_digest() -> str:
@@ -75,6 +77,7 @@ def _packages_digest() -> str:
                 h.update(f.relative_to(root.parent).as_posix().encode())
                 h.update(f.read_bytes())
     return h.hexdigest()
+
 
 def task_identity(task_fn: TaskFn) -> str:
     """A text identity of a task function (``module:qualname`` plus bound options)."""

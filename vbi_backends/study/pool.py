@@ -40,6 +40,7 @@ def _watch_parent(parent: int) -> None:  # pragma: no cover - runs in worker pro
         if os.getppid() != parent:
             os._exit(1)
 
+
 def _worker_init() -> None:  # pragma: no cover - runs in worker processes
     """Set up a worker of the default pool.
 
@@ -56,12 +57,14 @@ def _worker_init() -> None:  # pragma: no cover - runs in worker processes
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
 
+
 def default_workers() -> int:
     """Number of cores available to this process."""
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
+
 
 def _numba_threads_started() -> bool:
     """Whether this process has launched numba's parallel thread pool (not fork-safe)."""
@@ -70,6 +73,7 @@ def _numba_threads_started() -> bool:
     except Exception:  # pragma: no cover - numba internals moved
         return False
     return bool(getattr(parallel, "_is_initialized", False))
+
 
 def _start_method(mp_context: str | None) -> str:
     """The start method of the default pool.
@@ -86,6 +90,7 @@ def _start_method(mp_context: str | None) -> str:
         return "forkserver"
     return method
 
+
 def _references_main(payload: Any) -> bool:
     """Whether unpickling ``payload`` in another process needs the ``__main__`` module."""
     try:
@@ -96,6 +101,7 @@ def _references_main(payload: Any) -> bool:
         if isinstance(arg, str) and (arg == "__main__" or arg.startswith("__main__ ")):
             return True
     return False
+
 
 def _main_has_guard() -> bool:
     """Whether the main script has an ``if __name__ == "__main__":`` block (True if no
@@ -114,6 +120,7 @@ def _main_has_guard() -> bool:
                 in ({"__name__", "'__main__'"}, {"__name__", '"__main__"'})):
             return True
     return False
+
 
 @contextlib.contextmanager
 def _main_hidden(hide: bool) -> Iterator[None]:
@@ -142,6 +149,7 @@ def _main_hidden(hide: bool) -> Iterator[None]:
         if "__spec__" not in saved:
             vars(main).pop("__spec__", None)
 
+
 @dataclass
 class LocalPool:
     """The default local pool and how its workers are started."""
@@ -157,12 +165,15 @@ class LocalPool:
             initializer=_worker_init)
 
     def submit(self, *args: Any) -> Future[TaskOutcome]:
+        """``executor.submit(*args)``, with ``__main__`` hidden while workers start."""
         with _main_hidden(self.hide_main):       # workers may be launched by submit
             return self.executor.submit(*args)
 
     def restart(self) -> None:
+        """Kill the workers (a broken pool) and start a new pool of the same size."""
         kill_pool(self.executor)
         self.__post_init__()
+
 
 def pool_plan(mp_context: str | None, task_fn: TaskFn, study: Study) -> tuple[str, bool]:
     """Start method of the default pool and whether to hide ``__main__`` from its workers.
@@ -186,6 +197,7 @@ def pool_plan(mp_context: str | None, task_fn: TaskFn, study: Study) -> tuple[st
             "'if __name__ == \"__main__\":', or move the task function to an importable module")
     return method, method != "fork" and not needs_main
 
+
 def kill_pool(pool: Executor) -> None:
     """Cancel pending work and kill the worker processes of an owned pool.
 
@@ -201,6 +213,7 @@ def kill_pool(pool: Executor) -> None:
         except Exception:  # pragma: no cover - already gone
             pass
 
+
 class ExternalExecutor:
     """A caller's executor: never restarted, never shut down here."""
 
@@ -208,8 +221,10 @@ class ExternalExecutor:
         self.executor = executor
 
     def submit(self, *args: Any) -> Future[TaskOutcome]:
+        """``executor.submit(*args)``."""
         return self.executor.submit(*args)
 
     def restart(self) -> None:
+        """A caller's executor is not restarted: :class:`StudyError` (rerun to resume)."""
         raise StudyError("the executor's worker processes died (BrokenProcessPool); "
                          "finished tasks are saved, rerun to resume")

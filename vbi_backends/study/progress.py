@@ -82,11 +82,13 @@ class Progress:
             self.stream.write("\n")
             self.stream.flush()
 
+
 def _hms(s: float) -> str:
     s = round(s)
     h, rem = divmod(s, 3600)
     m, sec = divmod(rem, 60)
     return f"{h}:{m:02d}:{sec:02d}" if h else f"{m:02d}:{sec:02d}"
+
 
 class FailureLog:
     """One line per failed task on a stream (above the progress bar), at most ``limit``."""
@@ -95,6 +97,7 @@ class FailureLog:
         self.bar, self.stream, self.limit, self.n = bar, stream, limit, 0
 
     def add(self, outcome: TaskOutcome) -> None:
+        """Write the first line of a failed ``outcome``'s error (nothing for ``"ok"``)."""
         if outcome.status == "ok" or self.stream is None:
             return
         self.n += 1
@@ -107,6 +110,7 @@ class FailureLog:
                 print(line, file=self.stream, flush=True)
 
     def close(self) -> None:
+        """Write how many failures were not shown (beyond ``limit``)."""
         if self.stream is not None and self.n > self.limit:
             print(f"... and {self.n - self.limit} more failed task(s) (all in failures.csv; "
                   "tracebacks in the store)", file=self.stream, flush=True)

@@ -65,6 +65,7 @@ __all__ = [
 #: Stop the study after this many consecutive isolated tasks killed their worker.
 _MAX_CRASHES_IN_A_ROW = 3
 
+
 def execute_task(task_fn: TaskFn, study: Study, task: Task) -> TaskOutcome:
     """Run one task in a worker and package its outcome.
 
@@ -102,8 +103,10 @@ def execute_task(task_fn: TaskFn, study: Study, task: Task) -> TaskOutcome:
         err = f"{_one_line(exc)}\n{traceback.format_exc()}"
         return TaskOutcome(task.key, "failed", {}, err, time.perf_counter() - t0, worker)
 
+
 #: Default tasks per executor call for a task function with ``run_cell``.
 CELL_BATCH = 16
+
 
 def execute_batch(task_fn: TaskFn, study: Study, tasks: tuple[Task, ...]) -> list[TaskOutcome]:
     """Run several tasks in one worker call, in order.
@@ -126,11 +129,13 @@ def execute_batch(task_fn: TaskFn, study: Study, tasks: tuple[Task, ...]) -> lis
         out += _execute_cell(task_fn, cell_fn, study, tuple(group))
     return out
 
+
 def cell_function(task_fn: TaskFn) -> Callable[..., Any] | None:
     """``task_fn.run_cell`` if callable (a task function bound to ``[task]`` options by
     :func:`functools.partial` has none: its tasks run one at a time)."""
     fn = getattr(task_fn, "run_cell", None)
     return fn if callable(fn) else None
+
 
 def cell_key(study: Study, task: Task) -> tuple[Any, ...]:
     """The cell of ``task``: what its crossing shares with other tasks except the road.
@@ -150,6 +155,7 @@ def cell_key(study: Study, task: Task) -> tuple[Any, ...]:
     """
     return plan.cell_key(study, task)
 
+
 def _execute_cell(task_fn: TaskFn, cell_fn: Callable[..., Any], study: Study,
                   group: tuple[Task, ...]) -> list[TaskOutcome]:
     """The tasks of one cell through ``cell_fn`` (one at a time if it raises)."""
@@ -166,6 +172,7 @@ def _execute_cell(task_fn: TaskFn, cell_fn: Callable[..., Any], study: Study,
     return [dataclasses.replace(execute_task(_Returns(o), study, t), elapsed=share)
             for o, t in zip(outs, group)]
 
+
 class _Returns:
     """A task function that returns a result already computed (``run_cell``'s), so that
     :func:`execute_task` checks and records it like any other."""
@@ -176,10 +183,12 @@ class _Returns:
     def __call__(self, study: Study, task: Task) -> Any:
         return self.value
 
+
 def _one_line(exc: BaseException) -> str:
     """``"Type: message"`` with the message's whitespace (newlines too) collapsed."""
     msg = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+
 
 @dataclass
 class StudyRun:
@@ -213,10 +222,12 @@ class StudyRun:
     elapsed: float = 0.0
     outputs: dict[str, Path] = field(default_factory=dict)
 
+
 #: Memory of the runner per task of the grid, bytes: the task list and its key set
 #: (424 B measured with ``tracemalloc`` on the template's grid) plus the queue of pending
 #: tasks and its cell-ordered copy, which hold as much again.
 RUNNER_BYTES_PER_TASK = 1000
+
 
 def check_grid_size(study: Study, out: str | os.PathLike[str] | None = None) -> None:
     """Refuse a grid too large to run, from its size alone (the tasks are not built).
@@ -261,6 +272,7 @@ def check_grid_size(study: Study, out: str | os.PathLike[str] | None = None) -> 
                          f"are free there: use fewer samples or a smaller grid, or another "
                          f"output folder")
 
+
 def prepare_task(study: Study, task_fn: TaskFn | None = None) -> TaskFn:
     """The task function of ``study`` (its ``[task]`` options bound), validated.
 
@@ -283,6 +295,7 @@ def prepare_task(study: Study, task_fn: TaskFn | None = None) -> TaskFn:
     if validate is not None:
         validate(study)
     return task_fn
+
 
 def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLike[str], *,
               executor: Executor | None = None, workers: int | None = None,
@@ -422,6 +435,7 @@ def run_study(study: Study | str | os.PathLike[str] | None, out: str | os.PathLi
         store.close()
     run.elapsed = time.perf_counter() - t_start
     return run
+
 
 def _run_tasks(store: StudyStore, study: Study, task_fn: TaskFn, pending: deque[Task],
                run: StudyRun, bar: Progress, log: FailureLog, pool: LocalPool | ExternalExecutor,
