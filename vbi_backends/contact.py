@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from roadsurf.checks import check_positive
+from roadsurf.checks import check_increasing, check_positive
 
 from .features import RoadFeature
 from .patch import has_spectrum, lateral_patch_line
@@ -34,8 +34,9 @@ def road_kind(road: Any) -> str:
                          f"object (x, y, z); got {type(road).__name__}")
     x = np.asarray(road.x, dtype=float)
     z = np.asarray(road.z, dtype=float)
-    if x.ndim != 1 or len(x) < 2 or not np.all(np.diff(x) > 0):
+    if x.ndim != 1 or len(x) < 2 or not np.all(np.isfinite(x)):
         raise ValueError("road.x must be a 1D increasing array with >= 2 points (m)")
+    check_increasing("road.x", x, unit="m")
     if not np.all(np.isfinite(z)):
         raise ValueError("road.z must be finite")
     if z.ndim == 1:
@@ -47,8 +48,9 @@ def road_kind(road: Any) -> str:
         if y.ndim != 1 or z.shape != (len(y), len(x)):
             raise ValueError(f"tracks road needs y (n_tracks,) and z (n_tracks, nx) = "
                              f"({y.size}, {len(x)}); got z {z.shape}")
-        if len(y) > 1 and not np.all(np.diff(y) > 0):
-            raise ValueError("road.y (track offsets) must be increasing")
+        if not np.all(np.isfinite(y)):
+            raise ValueError("road.y (track offsets) must be finite (m)")
+        check_increasing("road.y", y, unit="m, track offsets")
         return "tracks"
     raise ValueError(f"road.z must be 1D (profile) or 2D (tracks); got shape {z.shape}")
 

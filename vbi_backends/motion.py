@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from roadsurf.checks import check_positive
+from roadsurf.checks import check_increasing, check_positive
 
 from .vehicles.model import Vehicle
 
@@ -54,9 +54,10 @@ class SpeedProfile:
         if t.size < 1 or t.shape != v.shape:
             raise ValueError(f"SpeedProfile t and v must be equally long (>= 1 knot); got "
                              f"{t.size} and {v.size}")
-        if not (np.all(np.isfinite(t)) and t[0] == 0 and np.all(np.diff(t) > 0)):
+        if not (np.all(np.isfinite(t)) and t[0] == 0):
             raise ValueError(f"SpeedProfile t must start at 0 s and increase strictly; got "
                              f"{t.tolist()}")
+        check_increasing("SpeedProfile t", t, unit="s", hint=f"; got {t.tolist()}")
         if not np.all(np.isfinite(v)):
             raise ValueError(f"SpeedProfile v must be finite (m/s); got {v.tolist()}")
         if np.any(v < 0):
