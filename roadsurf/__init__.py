@@ -25,6 +25,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from . import _startup  # noqa: F401  first: Ctrl-C while a console script imports
+
 __version__ = "0.1.0"
 
 # --- public API (each line owned by the module it imports) -------------------

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import roadsurf  # noqa: F401  first: its start-up hook (Ctrl-C while importing, vbi CLI)
+
 from . import bridges, codes, damage, fatigue, vehicles
 from .backends import Backend, backends, get_backend, register, simulate, simulate_batch
 from .features import Bump, JointGap, JointStep, RoadFeature, SettlementDip

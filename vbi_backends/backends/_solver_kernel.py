@@ -116,6 +116,14 @@ def csr_mv(ptr, idx, val, x, out, scale, accumulate):
 
 
 @nb.njit(cache=True, no_cpython_wrapper=True)
+def copy(src, dst):
+    """``dst[:] = src`` for 1-D arrays of one size (an element loop: a slice assignment
+    compiles numba's shape-mismatch message, seconds on the first run)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@nb.njit(cache=True, no_cpython_wrapper=True)
 def row_dot(ptr, idx, val, r, x):
     s = 0.0
     for k in range(ptr[r], ptr[r + 1]):
@@ -361,12 +369,12 @@ def record(rows, st, out, n, quiet, store_hist):
     else:
         csr_mv(rows.Op, rows.Oi, rows.Ov, st.u, out.disp[n], 1.0, np.bool_(False))
         csr_mv(rows.Qp, rows.Qi, rows.Qv, st.u, out.mom[n], 1.0, np.bool_(False))
-    out.P[n] = st.P
-    out.contact[n] = st.contact
-    out.q[n] = st.q
-    out.qdd[n] = st.qdd
+    copy(st.P, out.P[n])
+    copy(st.contact, out.contact[n])
+    copy(st.q, out.q[n])
+    copy(st.qdd, out.qdd[n])
     if store_hist:
-        out.hist[n] = st.u
+        copy(st.u, out.hist[n])
 
 
 @nb.njit(cache=True, no_cpython_wrapper=True)
@@ -470,7 +478,7 @@ def correct(rows, veh, prm, st, infl, out, n, quiet, ws):
     B, uh, bu, work = ws[3], ws[4], ws[5], ws[6]
     for s in range(st.u.shape[0]):
         if not quiet:
-            uh[s] = B[:, s]
+            copy(B[:, s], uh[s])
         v_s, st_s, out_s = sample(veh, st, out, s)
         contact_step(rows, v_s, prm, st_s, infl, out_s, n, quiet, uh[s], bu[s], work)
 
@@ -502,9 +510,9 @@ def run(dk, rows, veh, prm, st, infl, out, n0, n1):
         if quiet:
             n_quiet += 1
         elif ns == 1:   # the one-sample solve: B -> rhs -> uh[0] -> B
-            ws[2][:] = ws[3][:, 0]
+            copy(ws[3][:, 0], ws[2])
             band_solve(dk.LT, ws[2], ws[4][0])
-            ws[3][:, 0] = ws[4][0]
+            copy(ws[4][0], ws[3][:, 0])
         else:
             band_solve_multi(dk.LT, ws[3], np.int64(0))
         correct(rows, veh, prm, st, infl, out, n, quiet, ws)
