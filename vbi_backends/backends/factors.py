@@ -62,7 +62,7 @@ from ..resources import lru_lookup, memory_limit
 
 __all__ = ["AUTO_BAND_NNZ", "COLUMN_BLOCK", "FACTOR_CACHE_BYTES", "SOLVERS", "Factor",
            "available_solvers", "band_cholesky", "band_order", "cached", "check_solver",
-           "factor_estimate", "factorise", "resolve_solver"]
+           "csr_arrays", "factor_estimate", "factorise", "resolve_solver"]
 
 #: The factorisations, in the order "auto" considers the sparse ones.
 SOLVERS = ("auto", "band", "pardiso", "superlu")
@@ -119,6 +119,13 @@ def cached(key: tuple[str, str], build: Callable[[], Any]) -> Any:
         return value
 
     return lru_lookup(_CACHE, key, read_only, nbytes=_nbytes, max_bytes=FACTOR_CACHE_BYTES)
+
+
+def csr_arrays(a: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``indptr, indices, data`` of ``a`` in csr form as int64, int64 and float64 arrays."""
+    a = sp.csr_matrix(a)
+    return (a.indptr.astype(np.int64), a.indices.astype(np.int64),
+            a.data.astype(np.float64))
 
 
 def _bandwidth(a: sp.spmatrix) -> int:
@@ -380,6 +387,16 @@ class Factor:
         """Row operators (m, n) with columns in the factor's order."""
         a = a.tocoo()
         return sp.csr_matrix((a.data, (a.row, self.inv[a.col])), shape=a.shape)
+
+    def kernel_csr(self, square: Sequence[sp.spmatrix],
+                   rows: Sequence[sp.spmatrix]) -> tuple[np.ndarray, ...]:
+        """The matrices of a time loop in the factor's order, as the numba kernel takes
+        them: the csr arrays ``indptr, indices, data`` (int64, int64, float64) of each
+        matrix of ``square`` (n, n; rows and columns permuted, :meth:`permute`), then of
+        each row operator of ``rows`` (m, n; columns permuted, :meth:`permute_columns`),
+        flattened in that order (``3 (len(square) + len(rows))`` arrays)."""
+        mats = [self.permute(a) for a in square] + [self.permute_columns(a) for a in rows]
+        return tuple(arr for a in mats for arr in csr_arrays(a))
 
     def columns(self, dofs: np.ndarray, block: int | None = None) -> np.ndarray:
         """``Khat^-1 e_k`` for the (factor-order) DOFs ``dofs``: shape (len(dofs), n), in
