@@ -95,6 +95,7 @@ import scipy.sparse.linalg as spla
 
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
+from ._compile import prepare_run
 from .base import SimulationOutput
 from .factors import Factor, band_cholesky, check_solver, factor_estimate, factorise
 
@@ -128,12 +129,6 @@ def _kernel():
     from . import _solver_kernel
 
     return _solver_kernel
-
-
-def _csr(a: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    a = sp.csr_matrix(a)
-    return (a.indptr.astype(np.int64), a.indices.astype(np.int64),
-            a.data.astype(np.float64))
 
 
 def _block_diag(mats: Sequence[np.ndarray], n: int) -> np.ndarray:
@@ -443,6 +438,8 @@ def _time_loop(kern: Any, fac: Factor, dk: Any, rows: Any, veh: Any, prm: Any, s
         Z, zmap = infl.block(infl.touched(n0 + 1, n1), n1)
         ki = kern.Influence(Z, zmap, rc)
         if fac.kind == "band":
+            if n0 == 0:
+                prepare_run(kern, dk, rows, veh, prm, st, ki, out)
             quiet += int(kern.run(dk, rows, veh, prm, st, ki, out, n0, n1))
         else:
             quiet += _run_steps(kern, fac, dk, rows, veh, prm, st, ki, out, n0, n1)
@@ -674,12 +671,10 @@ def _kernel_inputs(kern: Any, br: Any, whs: list[_Wheels], rows: _DeckRows,
     nt = whs[0].road.shape[0]
     wh = whs[0]
     vkinv, H = _vehicle_operators(wh, o["beta"], o["gamma"], o["alpha"], o["dt"])
-    Dl = fac.permute_columns(loads) if loads is not None else sp.csr_matrix((nt, br.n_dof))
-    krows = kern.Rows(*_csr(fac.permute_columns(rows.N)),
-                      *_csr(fac.permute_columns(rows.Nout)),
-                      *_csr(fac.permute_columns(rows.Nmom)), *_csr(Dl))
-    dk = kern.Deck(fac.LT, *_csr(fac.permute(br.M)), *_csr(fac.permute(br.C)),
-                   *_csr(fac.permute(br.K)))
+    Dl = loads if loads is not None else sp.csr_matrix((nt, br.n_dof))
+    arrays = fac.kernel_csr((br.M, br.C, br.K), (rows.N, rows.Nout, rows.Nmom, Dl))
+    dk = kern.Deck(fac.LT, *arrays[:9])
+    krows = kern.Rows(*arrays[9:])
     veh = kern.Vehicles(wh.VM, wh.VC, wh.VK, vkinv, np.ascontiguousarray(wh.W), H, wh.kt,
                         wh.ct, wh.P0, wh.is_force, np.stack([w.road for w in whs]),
                         np.stack([w.road_rate for w in whs]), wh.FV)

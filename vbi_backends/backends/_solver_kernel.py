@@ -28,6 +28,12 @@ from collections import namedtuple
 
 import numba as nb
 import numpy as np
+from numba.np.linalg import _LAPACK, ensure_lapack
+
+ensure_lapack()
+#: LAPACK ``?gesv`` through numba's helper (the routine ``np.linalg.solve`` calls):
+#: ``(kind, n, nrhs, a, lda, ipiv, b, ldb) -> info``, ``kind`` ``ord("d")``.
+_xgesv = _LAPACK().numba_xgesv(nb.float64)
 
 __all__ = ["Deck", "Influence", "Outputs", "Params", "Rows", "State", "Vehicles",
            "band_solve", "begin", "correct", "predict", "run", "workspace"]
@@ -286,6 +292,24 @@ def contact_terms(rows, veh, st, prm, infl, n, ondeck, uh, bu, qh, bq, sh, e, ke
 
 
 @nb.njit(cache=True, no_cpython_wrapper=True)
+def gesv(St, f):
+    """Solve ``S x = f`` in place (``f`` becomes ``x``) for ``St`` the matrix ``S`` in
+    Fortran order (C-order ``S.T``, overwritten), by LAPACK ``dgesv`` (LU with partial
+    pivoting) as ``np.linalg.solve`` calls it, without its argument checks and copies."""
+    n = f.shape[0]
+    for i in range(n):
+        if not np.isfinite(f[i]):
+            raise ValueError("Array must not contain infs or NaNs.")
+        for j in range(n):
+            if not np.isfinite(St[i, j]):
+                raise ValueError("Array must not contain infs or NaNs.")
+    ipiv = np.empty(n, dtype=np.int32)
+    info = _xgesv(np.int8(100), n, np.int64(1), St.ctypes, n, ipiv.ctypes, f.ctypes, n)
+    if info != 0 or ipiv.shape[0] != St.shape[0]:   # (keeps ipiv and St alive)
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+
+
+@nb.njit(cache=True, no_cpython_wrapper=True)
 def active_set(veh, prm, contact, sh, e, ke, A, P):
     """Unilateral contact forces ``P`` of the step: the active set iterated to
     consistency (tensile wheels lift off, penetrating lifted wheels land). Updates
@@ -311,17 +335,17 @@ def active_set(veh, prm, contact, sh, e, ke, A, P):
             if not is_force[w]:
                 P[w] = 0.0
         if na > 0:
-            S = np.empty((na, na))
+            St = np.empty((na, na))   # the matrix S transposed: S in Fortran order
             f = np.empty(na)
             for i1 in range(na):
                 wi = ids[i1]
                 for j1 in range(na):
-                    S[i1, j1] = ap * ke[wi] * A[wi, ids[j1]]
-                S[i1, i1] += 1.0
+                    St[j1, i1] = ap * ke[wi] * A[wi, ids[j1]]
+                St[i1, i1] += 1.0
                 f[i1] = e[wi] + ke[wi] * sh[wi]
-            sol = np.linalg.solve(S, f)
+            gesv(St, f)
             for i1 in range(na):
-                P[ids[i1]] = sol[i1]
+                P[ids[i1]] = f[i1]
         changed = False
         for w in range(nw):
             if is_force[w]:

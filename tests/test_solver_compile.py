@@ -1,0 +1,82 @@
+"""The solver kernel's first-run compilation: the contact solve and the stage types.
+
+``gesv`` is LAPACK ``dgesv`` called as ``np.linalg.solve`` calls it; it is checked here
+against the residual of the solution (backward stable LU with partial pivoting: the
+residual is ``O(n eps ||S|| ||x||)``), and for its two errors. The stage signatures of
+:func:`vbi_backends.backends._compile.signatures` must be the ones ``run`` compiles its
+callees with, or the compile helper works for nothing: checked in a process with an
+empty numba cache (slow: it compiles the kernel).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+numba = pytest.importorskip("numba")
+
+from vbi_backends.backends import _solver_kernel as kern  # noqa: E402
+
+SEED = 20261222
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@numba.njit
+def _solve(S, f):
+    St = np.ascontiguousarray(S.T)
+    x = f.copy()
+    kern.gesv(St, x)
+    return x
+
+
+@pytest.mark.parametrize("n", [1, 2, 6, 12])
+def test_gesv_solves_the_contact_system(n):
+    rng = np.random.default_rng(SEED + n)
+    S = rng.standard_normal((n, n)) + n * np.eye(n)
+    f = rng.standard_normal(n)
+    x = _solve(S, f)
+    eps = np.finfo(float).eps
+    bound = 10 * n * eps * np.linalg.norm(S, 2) * np.linalg.norm(x)
+    assert np.linalg.norm(S @ x - f) <= bound
+
+
+def test_gesv_errors():
+    with pytest.raises(np.linalg.LinAlgError, match="singular"):
+        _solve(np.zeros((2, 2)), np.ones(2))
+    with pytest.raises(ValueError, match="infs or NaNs"):
+        _solve(np.eye(2), np.array([1.0, np.nan]))
+
+
+_CHILD = """
+import os, sys
+os.sched_setaffinity(0, {0})      # one core: no compile helper, run compiles its callees
+import numpy as np
+from vbi_backends.backends import _compile, _solver, _solver_kernel as kern, simulate
+from vbi_backends.bridges.beam import beam
+from vbi_backends.scenario import Scenario
+from vbi_backends.vehicles import h20_44
+seen = []
+def record(*args):
+    seen.append(_compile.signatures(*args))
+    _compile.prepare_run(*args)
+_solver.prepare_run = record
+br = beam(spans=[20.0], EI=4.0e10, mass_per_length=15000.0, n_elements=8)
+simulate(Scenario(bridge=br, vehicle=h20_44(), speed=20.0), backend="planar")
+bad = [name for name, sig in seen[0].items() if sig not in getattr(kern, name).overloads]
+print("missing:", bad)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="Linux only")
+def test_stage_signatures_are_the_ones_run_compiles(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    res = subprocess.run([sys.executable, "-c", _CHILD], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "missing: []"

@@ -1,0 +1,146 @@
+"""First-run compilation of the coupled solver's numba kernels on two cores.
+
+:func:`~vbi_backends.backends._solver_kernel.run` is one call tree of compiled
+functions; numba compiles it on the first call after an install (or an edit of the
+kernel file) and caches it on disk (``cache=True``). Compiling the tree takes about
+30 s of CPU in one process. :func:`prepare_run` splits that work before the first call
+of a process: a helper process compiles the per-sample stage
+(:func:`~vbi_backends.backends._solver_kernel.correct` and its callees) while this
+process compiles the other stages, then :func:`run` itself is compiled here, loading the
+helper's stage from numba's cache. A lock file makes the processes of a pool (``vbi
+study``) wait for the one that compiles, then load the cache. The machine code is the
+same whichever process compiles it (the same source and types). Nothing of this runs
+when the kernel is already cached, with ``NUMBA_DISABLE_JIT`` or on one core.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+__all__ = ["prepare_run", "signatures"]
+
+_CHILD = ("import pickle, sys\n"
+          "from vbi_backends.backends import _solver_kernel as k\n"
+          "k.correct.compile(pickle.load(sys.stdin.buffer))\n")
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _cached(dispatcher: Any, sig: tuple[Any, ...]) -> bool:
+    """Whether ``dispatcher`` has ``sig`` compiled in this process or in numba's cache."""
+    if sig in dispatcher.overloads:
+        return True
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is None or not hasattr(cache, "load_overload"):
+        return True   # no cache to share through: compile on first call as usual
+    try:
+        return cache.load_overload(sig, dispatcher.targetctx) is not None
+    except Exception:  # pragma: no cover - numba internals moved
+        return True
+
+
+@contextlib.contextmanager
+def _lock(kern: Any) -> Iterator[None]:
+    """An exclusive lock (between processes) named after the kernel file and its stamp."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    src = Path(kern.__file__)
+    stamp = f"{src.resolve()}:{src.stat().st_mtime_ns}".encode()
+    name = f"vbi-kernel-{hashlib.sha1(stamp).hexdigest()[:16]}.lock"
+    with open(Path(tempfile.gettempdir()) / name, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _helper(sig: tuple[Any, ...]) -> subprocess.Popen[bytes] | None:
+    """A Python process compiling ``correct`` for ``sig`` into numba's cache."""
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD], stdin=subprocess.PIPE,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                env=env)
+        assert proc.stdin is not None
+        proc.stdin.write(pickle.dumps(sig))
+        proc.stdin.close()
+    except (OSError, pickle.PicklingError):
+        return None
+    return proc
+
+
+def signatures(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl: Any,
+               out: Any) -> dict[str, tuple[Any, ...]]:
+    """The numba argument types with which ``kern.run(dk, rows, veh, prm, st, infl, out,
+    n0, n1)`` compiles itself and the stages it calls: ``{"run": ..., "workspace": ...,
+    "begin": ..., "predict": ..., "correct": ..., "band_solve": ...,
+    "band_solve_multi": ...}`` (the types only: the sizes of the inputs do not matter)."""
+    import numba
+    import numpy as np
+
+    i64 = numba.typeof(np.int64(0))
+    t_dk, t_rows, t_veh, t_prm, t_st, t_infl, t_out = (
+        numba.typeof(a) for a in (dk, rows, veh, prm, st, infl, out))
+    ws = numba.typeof(kern.workspace.py_func(1, 1, 1, 1))
+    lt = t_dk[0]
+    return {
+        "run": (t_dk, t_rows, t_veh, t_prm, t_st, t_infl, t_out, i64, i64),
+        "workspace": (i64, i64, i64, i64),
+        "begin": (t_rows, t_veh, t_prm, t_st, t_out),
+        "predict": (t_dk, t_rows, t_veh, t_prm, t_st, t_out, i64, ws),
+        "correct": (t_rows, t_veh, t_prm, t_st, t_infl, t_out, i64, numba.typeof(True), ws),
+        "band_solve": (lt, numba.typeof(np.empty(1)), numba.typeof(np.empty(1))),
+        "band_solve_multi": (lt, numba.typeof(np.empty((1, 1))), i64),
+    }
+
+
+def prepare_run(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl: Any,
+                out: Any) -> None:
+    """Compile ``kern.run`` for the types of these inputs (the arguments of the first
+    ``kern.run`` call) if neither this process nor numba's cache has it, on two cores
+    (module docstring).
+
+    Parameters
+    ----------
+    kern : module
+        :mod:`vbi_backends.backends._solver_kernel`.
+    dk, rows, veh, prm, st, infl, out : namedtuple
+        The kernel inputs (``Deck``, ``Rows``, ``Vehicles``, ``Params``, ``State``,
+        ``Influence``, ``Outputs``).
+    """
+    import numba
+
+    if numba.config.DISABLE_JIT or _cores() < 2:
+        return
+    sigs = signatures(kern, dk, rows, veh, prm, st, infl, out)
+    if _cached(kern.run, sigs["run"]):
+        return
+    with _lock(kern):
+        if _cached(kern.run, sigs["run"]):
+            return
+        proc = None if _cached(kern.correct, sigs["correct"]) else _helper(sigs["correct"])
+        for name in ("workspace", "begin", "predict", "band_solve", "band_solve_multi"):
+            getattr(kern, name).compile(sigs[name])
+        if proc is not None:
+            proc.wait()
+        kern.run.compile(sigs["run"])
