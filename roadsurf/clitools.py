@@ -57,8 +57,8 @@ from contextlib import contextmanager
 from types import ModuleType
 from typing import Any, NoReturn
 
-__all__ = ["NEGATIVE_NUMBER", "CLIError", "build_main", "build_parser", "discover_commands",
-           "one_line_warnings"]
+__all__ = ["NEGATIVE_NUMBER", "ROAD_MEMORY_HINT", "CLIError", "build_main", "build_parser",
+           "discover_commands", "one_line_warnings"]
 
 
 class CLIError(ValueError):
@@ -86,6 +86,10 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         raise CLIError(f"{message} (see '{self.prog} --help')")
+
+
+#: The default hint after a real out-of-memory error (the roadsurf commands).
+ROAD_MEMORY_HINT = "try a shorter length or a coarser spacing"
 
 
 def discover_commands(commands_package: str) -> list[ModuleType]:
@@ -149,8 +153,9 @@ def build_parser(prog: str, commands_package: str, description: str) -> argparse
     return parser
 
 
-def build_main(prog: str, commands_package: str,
-               description: str) -> Callable[[Sequence[str] | None], int]:
+def build_main(prog: str, commands_package: str, description: str, *,
+               memory_hint: str = ROAD_MEMORY_HINT
+               ) -> Callable[[Sequence[str] | None], int]:
     """Return a ``main(argv=None) -> int`` entry point for a console script.
 
     Parameters
@@ -161,6 +166,9 @@ def build_main(prog: str, commands_package: str,
         Dotted package holding one module per subcommand (see the module docstring).
     description : str
         Top-level help text; should end with an example command line.
+    memory_hint : str, optional
+        What to try after a real out-of-memory error, printed as ``out of memory
+        (<hint>)`` (default: :data:`ROAD_MEMORY_HINT`).
 
     Returns
     -------
@@ -176,14 +184,15 @@ def build_main(prog: str, commands_package: str,
         os.environ.setdefault("MPLBACKEND", "Agg")
         argv = list(sys.argv[1:] if argv is None else argv)
         with one_line_warnings(prog):
-            return _run(prog, commands_package, description, argv)
+            return _run(prog, commands_package, description, argv, memory_hint)
 
     main.__doc__ = (f"Entry point of the ``{prog}`` command "
                     f"(see :func:`roadsurf.clitools.build_main`).")
     return main
 
 
-def _run(prog: str, commands_package: str, description: str, argv: list[str]) -> int:
+def _run(prog: str, commands_package: str, description: str, argv: list[str],
+         memory_hint: str) -> int:
     """Parse ``argv``, run the subcommand; bad input -> one line on stderr, status 2.
 
     Ctrl-C -> ``prog: interrupted``, status 130 (128 + SIGINT; output files
@@ -192,7 +201,7 @@ def _run(prog: str, commands_package: str, description: str, argv: list[str]) ->
     tools do.
     """
     try:
-        return _run_command(prog, commands_package, description, argv)
+        return _run_command(prog, commands_package, description, argv, memory_hint)
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 128 + signal.SIGINT
@@ -210,7 +219,8 @@ def _silence_stdout() -> None:
         pass
 
 
-def _run_command(prog: str, commands_package: str, description: str, argv: list[str]) -> int:
+def _run_command(prog: str, commands_package: str, description: str, argv: list[str],
+                 memory_hint: str) -> int:
     try:
         parser = build_parser(prog, commands_package, description)
         try:
@@ -233,8 +243,7 @@ def _run_command(prog: str, commands_package: str, description: str, argv: list[
         print(f"{prog}: error: {msg}", file=sys.stderr)
         return 2
     except MemoryError:
-        print(f"{prog}: error: out of memory (try a shorter length or a coarser "
-              f"spacing)", file=sys.stderr)
+        print(f"{prog}: error: out of memory ({memory_hint})", file=sys.stderr)
         return 2
 
 
