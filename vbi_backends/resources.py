@@ -25,8 +25,20 @@ variable); the parsing, the available-memory reader and the byte formatting
 are roadsurf's.
 
 :func:`lru_lookup` is the one per-process cache policy of results that are expensive
-to rebuild and large (deck factors, generated roads): least recently used first out,
-bounded in bytes (and optionally in entries).
+to rebuild and large: least recently used first out, bounded in bytes (and optionally
+in entries). The caches of the package, and why each exists:
+
+- ``backends.factors``: the factors of the effective deck matrix by content
+  (:data:`~vbi_backends.backends.factors.FACTOR_CACHE_BYTES`): every crossing of a study
+  cell, and every sample, factorises the same matrix.
+- ``bridges.base``: :meth:`~vbi_backends.bridges.base.Bridge.eigen` by the content of
+  ``K``, ``M`` and ``k`` (16 results, :data:`~vbi_backends.bridges.base.EIGEN_CACHE_BYTES`):
+  the default time step, Rayleigh damping and the modal basis ask for the same modes.
+- ``backends.modal``: the reduced bridges of the modal backend.
+- ``study.simulation``: generated roads (one per sample, reused by every cell).
+- Small ``functools.lru_cache`` tables of cheap immutable inputs (study bridges and
+  vehicles by their table, tyre patches, coherence fits, the code identity): bounded in
+  entries only, each value small.
 """
 
 from __future__ import annotations

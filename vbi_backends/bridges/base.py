@@ -31,6 +31,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..resources import lru_lookup
+
 __all__ = ["Bridge", "check_damping_ratio", "matrix_digest", "rayleigh_coefficients"]
 
 #: Largest accepted damping ratio (exclusive): 1 is critical damping. Bridges have
@@ -161,9 +163,10 @@ class Bridge:
         Shift-invert Lanczos (:func:`scipy.sparse.linalg.eigsh`, sigma = 0) for
         large models, dense :func:`scipy.linalg.eigh` for small ones. Results are cached
         per process by the CONTENT of ``K`` and ``M`` (a digest of their sparse arrays) and
-        ``k``, so a study worker that rebuilds the same deck for every task, or calls this
-        from the default time step and the modal basis, solves the eigenproblem once; a
-        changed matrix is a different key. Copies are returned.
+        ``k`` (:func:`~vbi_backends.resources.lru_lookup`: at most 16 results and
+        :data:`EIGEN_CACHE_BYTES`), so a study worker that rebuilds the same deck for
+        every task, or calls this from the default time step and the modal basis, solves
+        the eigenproblem once; a changed matrix is a different key. Copies are returned.
 
         Returns
         -------
@@ -176,11 +179,9 @@ class Bridge:
         if not (isinstance(k, (int, np.integer)) and 1 <= k <= n):
             raise ValueError(f"k must be an integer in [1, {n}]; got {k!r}")
         key = (int(k), matrix_digest(self.K), matrix_digest(self.M))
-        if key not in _EIGEN_CACHE:
-            _EIGEN_CACHE[key] = _eigen(self.K, self.M, int(k))
-            while len(_EIGEN_CACHE) > _EIGEN_CACHE_SIZE:
-                _EIGEN_CACHE.pop(next(iter(_EIGEN_CACHE)))
-        f, vec = _EIGEN_CACHE[key]
+        f, vec = lru_lookup(_EIGEN_CACHE, key, lambda: _eigen(self.K, self.M, int(k)),
+                            nbytes=lambda fv: fv[0].nbytes + fv[1].nbytes,
+                            max_bytes=EIGEN_CACHE_BYTES, max_items=_EIGEN_CACHE_SIZE)
         return f.copy(), vec.copy()
 
     def static(self, load: np.ndarray) -> np.ndarray:
@@ -210,6 +211,8 @@ class Bridge:
 
 _EIGEN_CACHE: dict[tuple[int, str, str], tuple[np.ndarray, np.ndarray]] = {}
 _EIGEN_CACHE_SIZE = 16
+#: Memory budget of the per-process cache of :meth:`Bridge.eigen` results, bytes.
+EIGEN_CACHE_BYTES = 512 * 2**20
 
 
 def matrix_digest(a: sp.spmatrix) -> str:
