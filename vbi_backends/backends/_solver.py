@@ -93,6 +93,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from roadsurf.checks import check_hht_alpha
+
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
 from ._compile import prepare_run
@@ -468,8 +470,7 @@ def _quasi_static(br: Any, rows: _DeckRows, P0: np.ndarray, nt: int,
 
 def _check_options(alpha: float, contact_stiffness: float | None, store_dofs: Any,
                    influence_cache: Any, solver: Any) -> None:
-    if not -1.0 / 3.0 - 1e-12 <= alpha <= 0.0:
-        raise ValueError(f"alpha (HHT) must be in [-1/3, 0]; got {alpha!r}")
+    check_hht_alpha("alpha (HHT)", alpha)
     if contact_stiffness is not None and not (contact_stiffness > 0):
         raise ValueError(f"contact_stiffness must be > 0 (N/m) or None; got "
                          f"{contact_stiffness!r}")

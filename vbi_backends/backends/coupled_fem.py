@@ -71,6 +71,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from roadsurf.checks import check_hht_alpha
+
 from ..scenario import Scenario
 from ..vehicles.model import BodySpec, SpringSpec, Vehicle, VehicleSpec, WheelSpec, build
 from ._solver import solve_coupled, solve_coupled_batch
@@ -151,9 +153,7 @@ class CoupledFEMBackend(Backend):
 
     def _check_options(self) -> None:
         o = self.options
-        a = o["alpha"]
-        if not isinstance(a, (int, float)) or not -1 / 3 - 1e-12 <= a <= 0:
-            raise ValueError(f"option alpha must be a number in [-1/3, 0]; got {a!r}")
+        check_hht_alpha("option alpha", o["alpha"])
         kc = o["penalty"]
         if not (kc is None or kc == "auto" or (isinstance(kc, (int, float))
                                                 and math.isfinite(kc) and kc > 0)):

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+from roadsurf.checks import check_hht_alpha
+
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
 from ._solver import solve_coupled_batch
@@ -53,9 +55,7 @@ class PlanarBackend(Backend):
         return vehicle.planar()
 
     def _check_options(self) -> None:
-        a = self.options["alpha"]
-        if not isinstance(a, (int, float)) or not -1 / 3 - 1e-12 <= a <= 0:
-            raise ValueError(f"option alpha must be a number in [-1/3, 0]; got {a!r}")
+        check_hht_alpha("option alpha", self.options["alpha"])
         kc = self.options["contact_stiffness"]
         if kc is not None and not (isinstance(kc, (int, float)) and kc > 0):
             raise ValueError(f"option contact_stiffness (alias penalty) must be > 0 (N/m) or "
