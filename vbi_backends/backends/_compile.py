@@ -41,16 +41,23 @@ def _cores() -> int:
 
 
 def _cached(dispatcher: Any, sig: tuple[Any, ...]) -> bool:
-    """Whether ``dispatcher`` has ``sig`` compiled in this process or in numba's cache."""
+    """Whether ``dispatcher`` has ``sig`` compiled in this process or in numba's cache
+    (then loaded into the dispatcher, as its own first call would: loaded once)."""
     if sig in dispatcher.overloads:
         return True
     cache = getattr(dispatcher, "_cache", None)
     if cache is None or not hasattr(cache, "load_overload"):
         return True   # no cache to share through: compile on first call as usual
     try:
-        return cache.load_overload(sig, dispatcher.targetctx) is not None
-    except Exception:  # pragma: no cover - numba internals moved
-        return True
+        cres = cache.load_overload(sig, dispatcher.targetctx)
+        if cres is None:
+            return False
+        dispatcher.targetctx.insert_user_function(cres.entry_point, cres.fndesc,
+                                                  [cres.library])
+        dispatcher.add_overload(cres)
+    except Exception:  # pragma: no cover - numba internals moved: compile on first call
+        pass
+    return True
 
 
 @contextlib.contextmanager

@@ -1,84 +1,21 @@
 """The shared coupled vehicle-bridge time integrator (any Bridge, any Vehicle).
 
-Used by the ``planar`` and ``vertical`` backends (beams) and reusable by 3D
-deck backends: call :func:`solve_coupled` with the scenario and the vehicles
-(one per pass, already reduced as the backend wants).
+Used by every backend (``planar``, ``vertical``, ``modal`` and ``coupled-fem``): call
+:func:`solve_coupled` (or :func:`solve_coupled_batch` for crossings that differ only in
+their road) with the scenario and the vehicles, already reduced as the backend wants.
+The deck ``Mb u'' + Cb u' + Kb u = -sum_w N_w^T P_w`` and the vehicles are integrated
+together by Newmark or HHT-alpha; the bridge effective matrix is factorised once
+(:mod:`~vbi_backends.backends.factors`), the wheels couple through a low-rank Schur
+complement from the influence columns of the DOFs they touch, contact is unilateral (an
+active set per step), and the time loop is compiled with numba
+(:mod:`~vbi_backends.backends._solver_kernel`, first compile:
+:mod:`~vbi_backends.backends._compile`). Options: ``alpha``, ``contact_stiffness``
+(penalty in series with the tyre), ``store_dofs``, ``influence_cache``, ``solver``;
+known deck loads (``scenario.deck_loads``) and the static correction of a reduced
+bridge are supported.
 
-Equations (bridge DOFs ``u``, vehicle DOFs ``q``, contact forces ``P``)
-------------------------------------------------------------------------
-::
-
-    Mb u'' + Cb u' + Kb u = - sum_w N_w(t)^T P_w                (deck, P pushes down)
-    Mv q'' + Cv q' + Kv q =   sum_w W_w^T (P_w - P0_w) + F(t)   (vehicles)
-    P_w = max(0, P0_w + kt_w d_w + ct_w d_w'),  d_w = r_w + N_w u - W_w q
-
-``N_w(t)`` is the deck interpolation row at wheel ``w``'s position (zero off
-the deck: on the approach the road is rigid), ``r_w`` the road (+ bumps)
-under the wheel (:meth:`Scenario.wheel_road`: under its tyre patch, averaged
-over the positions a lumped wheel replaces), ``P0`` the static wheel loads, ``F(t)`` the
-external vehicle loads (:meth:`Scenario.vehicle_loads`: the inertial pitch moments of a
-variable-speed pass; zero at constant speed). Moving forces (vehicles
-without DOFs) apply ``P = P0``. In the tyre rate ``d'`` the convective term
-``v (dN/dx) u`` (deck slope times speed) is neglected; it only multiplies the
-tyre damping ``ct``.
-
-Time integration
-----------------
-Newmark average acceleration (``beta = 1/4, gamma = 1/2``), or HHT-alpha
-(``alpha`` in ``[-1/3, 0]``, ``beta = (1 - alpha)^2 / 4``,
-``gamma = 1/2 - alpha``) for numerical damping of high modes, applied to the
-whole coupled system (the tyre forces are internal forces of the coupled
-system and get the same ``(1 + alpha)/-alpha`` weighting).
-
-The bridge effective matrix ``Kb* = Mb/(beta dt^2) + (1+alpha) gamma/(beta dt) Cb
-+ (1+alpha) Kb`` is constant: it is factorised ONCE
-(:mod:`~vbi_backends.backends.factors`: a banded Cholesky after a reverse
-Cuthill-McKee renumbering, back-substituted inside the numba loop, or for large decks
-a fill-reducing sparse factor, SuperLU or PARDISO, solved from a Python loop around
-the same numba stages; option ``solver``). The wheels couple through a low-rank
-Schur complement: per step, one back-substitution for the load vector without the
-contact forces (``uh``); the contact compliance ``A_wj = N_w Kb*^-1 N_j^T`` from
-the influence columns ``Kb*^-1 e_k`` of the DOFs the wheel rows touch (each solved
-once per touched DOF, in blocks of right-hand sides that read the factor once: for the
-whole run at once when they fit (option ``influence_cache``), else lazily in blocks of
-steps as the wheels reach the DOFs, keeping a column until its last touch); the
-contact forces then solve a small ``n_contact x n_contact`` system, and the deck state
-is ``u = uh - (1 + alpha) sum_w P_w Kb*^-1 N_w^T`` from the same columns
-(``nnz(N_w) * n`` per wheel: far less than a second back-substitution, ``4 n bw``).
-Per step that is one back-substitution, whatever the number of wheels. While the
-bridge is exactly at rest (``u = v = a = 0``) and no wheel or deck load is on the deck
-at steps n and n+1 (a rigid-road run-in), the bridge work of the step is skipped: it
-would reproduce zeros bit for bit. Unilateral contact by an active set iterated to
-consistency within the step (a wheel whose force would be tensile lifts off; a lifted
-wheel whose tyre would push lands). The time loop is compiled with numba.
-
-Optional ``contact_stiffness`` ``kc`` (N/m): a penalty contact spring in series
-with each tyre (the seed's penalty contact); the series spring is
-``kt kc / (kt + kc)`` and the tyre damping is scaled by ``(kc / (kt + kc))^2``
-(the exact low-frequency limit of a dashpot in series with a stiff spring).
-
-Known deck loads: a scenario with a method ``deck_loads(t)`` returning ``None`` or a
-``scipy.sparse`` matrix ``(nt, n_bridge_dofs)`` (N, positive in the DOF direction)
-adds them to the deck equation with the HHT weighting of every external load,
-``(1 + alpha) F[n+1] - alpha F[n]``, and to the quasi-static reference.
-
-Quasi-static reference (for the DAF): influence vectors ``g = Kb^-1 N_out^T``
-(one solve per output), then ``static(t) = - sum_w N_w(t) g P0_w`` (``+ g^T F(t)`` with
-deck loads; the static correction of a reduced bridge does not cover deck loads).
-
-Static correction of a reduced bridge
--------------------------------------
-A reduced bridge (the ``modal`` backend's
-:class:`~vbi_backends.backends.modal.ModalBridge`) with a true attribute
-``static_correction`` supplies ``static_correction_terms(x, y, on_deck, ox, oy, mx)``:
-per step the residual flexibility ``R`` between the wheels (``N_w R N_j^T``,
-``(nt, nw, nw)``) and between the outputs and the wheels (``(nt, n_out, nw)``,
-``(nt, n_mom, nw)``). The deck deflection under wheel ``w`` then gains the
-static term ``- sum_j N_w R N_j^T P_j``: it acts through the tyre spring (added
-to the contact Schur complement as ``kt_w / ke_w R_wj / (1 + alpha)``, with
-``ke = kt + ct gamma / (beta dt)``; its rate in the tyre damping is neglected),
-known moving forces enter the gaps of the other wheels, and the recorded
-outputs and their quasi-static references gain ``- sum_w N_out R N_w^T P_w``.
+The equations, the integrator, the penalty contact, the deck loads, the quasi-static
+reference and the static correction: ``docs/backends.md``.
 """
 
 from __future__ import annotations

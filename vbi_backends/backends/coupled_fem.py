@@ -15,27 +15,9 @@ system, the bridge effective matrix factorised once, the contacts coupled by
 a low-rank Schur complement (:mod:`vbi_backends.backends._solver`, shared with
 ``planar``, ``vertical`` and ``modal``).
 
-Penalty contact
----------------
-``penalty`` = ``kc`` (N/m), the linear penalty stiffness of the tyre-deck
-contact, in series with the tyre (``kt kc / (kt + kc)``):
-
-* ``"auto"`` (default): ``kc = 1000 * max(kt)`` over the vehicles' tyres,
-  which changes the tyre stiffness by ``kt / (kt + kc) <= 0.1 %``;
-* a number: that stiffness; a penalty below ``100 kt`` (error > 1 %) gives a
-  ``UserWarning`` stating the resulting tyre-stiffness error and the static
-  contact penetration ``P0 / kc``;
-* ``None``: exact (rigid) contact, no penalty.
-
-With the default massless contact point the penalty cannot destabilise the
-(unconditionally stable) integrator and never stiffens the tyre beyond
-``kt``, so it has no time-step limit. With ``contact_mass = m`` (kg per
-wheel) the contact point becomes a small body between the tyre and the
-penalty spring (as in a commercial-code contact node), with contact damping
-``2 * 0.5 * sqrt(kc m)`` (half critical); the contact
-oscillation ``f_c = sqrt((kt + kc) / m) / (2 pi)`` must then be resolved:
-``dt <= 1 / (10 f_c)``, otherwise ``ValueError`` naming ``penalty``,
-``contact_mass`` and the bound.
+Penalty contact (``penalty``, the linear contact stiffness in series with the tyre,
+``"auto"`` = 1000 times the stiffest tyre) and the optional contact mass are described
+in ``docs/backends.md``.
 
 Options
 -------
