@@ -5,7 +5,7 @@ functions; numba compiles it on the first call after an install (or an edit of t
 kernel file) and caches it on disk (``cache=True``). Compiling the tree takes about
 30 s of CPU in one process. :func:`prepare_run` splits that work before the first call
 of a process: a helper process compiles the per-sample stage
-(:func:`~vbi_backends.backends._solver_kernel.correct` and its callees) while this
+(:func:`~vbi_backends.backends._solver_kernel.correct_stage` and its callees) while this
 process compiles the other stages, then :func:`run` itself is compiled here, loading the
 helper's stage from numba's cache. A lock file makes the processes of a pool (``vbi
 study``) wait for the one that compiles, then load the cache. The machine code is the
@@ -30,7 +30,7 @@ __all__ = ["prepare_run", "signatures"]
 
 _CHILD = ("import pickle, sys\n"
           "from vbi_backends.backends import _solver_kernel as k\n"
-          "k.correct.compile(pickle.load(sys.stdin.buffer))\n")
+          "k.correct_stage.compile(pickle.load(sys.stdin.buffer))\n")
 
 
 def _cores() -> int:
@@ -80,7 +80,7 @@ def _lock(kern: Any) -> Iterator[None]:
 
 
 def _helper(sig: tuple[Any, ...]) -> subprocess.Popen[bytes] | None:
-    """A Python process compiling ``correct`` for ``sig`` into numba's cache."""
+    """A Python process compiling ``correct_stage`` for ``sig`` into numba's cache."""
     root = str(Path(__file__).resolve().parents[2])
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
@@ -100,7 +100,7 @@ def signatures(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl:
                out: Any) -> dict[str, tuple[Any, ...]]:
     """The numba argument types with which ``kern.run(dk, rows, veh, prm, st, infl, out,
     n0, n1)`` compiles itself and the stages it calls: ``{"run": ..., "workspace": ...,
-    "begin": ..., "predict": ..., "correct": ..., "band_solve": ...,
+    "begin_stage": ..., "predict_stage": ..., "correct_stage": ..., "band_solve": ...,
     "band_solve_multi": ...}`` (the types only: the sizes of the inputs do not matter)."""
     import numba
     import numpy as np
@@ -113,9 +113,9 @@ def signatures(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl:
     return {
         "run": (t_dk, t_rows, t_veh, t_prm, t_st, t_infl, t_out, i64, i64),
         "workspace": (i64, i64, i64, i64),
-        "begin": (t_rows, t_veh, t_prm, t_st, t_out),
-        "predict": (t_dk, t_rows, t_veh, t_prm, t_st, t_out, i64, ws),
-        "correct": (t_rows, t_veh, t_prm, t_st, t_infl, t_out, i64, numba.typeof(True), ws),
+        "begin_stage": (t_rows, t_veh, t_prm, t_st, t_out),
+        "predict_stage": (t_dk, t_rows, t_veh, t_prm, t_st, t_out, i64, ws),
+        "correct_stage": (t_rows, t_veh, t_prm, t_st, t_infl, t_out, i64, numba.typeof(True), ws),
         "band_solve": (lt, numba.typeof(np.empty(1)), numba.typeof(np.empty(1))),
         "band_solve_multi": (lt, numba.typeof(np.empty((1, 1))), i64),
     }
@@ -145,8 +145,10 @@ def prepare_run(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl
     with _lock(kern):
         if _cached(kern.run, sigs["run"]):
             return
-        proc = None if _cached(kern.correct, sigs["correct"]) else _helper(sigs["correct"])
-        for name in ("workspace", "begin", "predict", "band_solve", "band_solve_multi"):
+        stage = sigs["correct_stage"]
+        proc = None if _cached(kern.correct_stage, stage) else _helper(stage)
+        for name in ("workspace", "begin_stage", "predict_stage", "band_solve",
+                     "band_solve_multi"):
             getattr(kern, name).compile(sigs[name])
         if proc is not None:
             proc.wait()

@@ -36,7 +36,8 @@ ensure_lapack()
 _xgesv = _LAPACK().numba_xgesv(nb.float64)
 
 __all__ = ["Deck", "Influence", "Outputs", "Params", "Rows", "State", "Vehicles",
-           "band_solve", "begin", "correct", "predict", "run", "workspace"]
+           "band_solve", "begin", "begin_stage", "correct", "correct_stage", "predict",
+           "predict_stage", "run", "workspace"]
 
 #: Band factor transposed (``LT[k, d] = L[k + d, k]``) and the csr arrays of M, C, K.
 Deck = namedtuple("Deck", "LT Mp Mi Mv Cp Ci Cv Kp Ki Kv")
@@ -462,8 +463,8 @@ def workspace(ns, nb_, nv, nw):
             np.zeros((ns, nb_)), np.zeros((ns, nb_)), work, np.empty((2, ns)))
 
 
-@nb.njit(cache=True)
-def begin(rows, veh, prm, st, out):
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def begin_stage(rows, veh, prm, st, out):
     """Record step 0 of every sample and set ``st.at_rest`` (the skip is on and every
     sample's bridge starts exactly at rest)."""
     at_rest = prm.skip_rest
@@ -477,8 +478,8 @@ def begin(rows, veh, prm, st, out):
     st.at_rest[0] = at_rest
 
 
-@nb.njit(cache=True)
-def predict(dk, rows, veh, prm, st, out, n, ws):
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def predict_stage(dk, rows, veh, prm, st, out, n, ws):
     """First half of step n -> n+1: True if the step is quiet (the bridge exactly at rest
     and no wheel row nor deck load on the deck at n and n+1: its bridge work is skipped);
     otherwise the bridge right-hand side of sample ``s`` in column ``s`` of ``ws[3]``
@@ -494,8 +495,8 @@ def predict(dk, rows, veh, prm, st, out, n, ws):
     return quiet
 
 
-@nb.njit(cache=True)
-def correct(rows, veh, prm, st, infl, out, n, quiet, ws):
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def correct_stage(rows, veh, prm, st, infl, out, n, quiet, ws):
     """Second half of step n -> n+1, after :func:`predict` and the solve of ``B``: per
     sample, the contact forces (its own active set) and the deck, vehicle and output
     updates (:func:`contact_step`)."""
@@ -527,10 +528,10 @@ def run(dk, rows, veh, prm, st, infl, out, n0, n1):
     ns = st.u.shape[0]
     ws = workspace(ns, st.u.shape[1], st.q.shape[1], st.P.shape[1])
     if n0 == 0:
-        begin(rows, veh, prm, st, out)
+        begin_stage(rows, veh, prm, st, out)
     n_quiet = 0
     for n in range(n0, n1):
-        quiet = predict(dk, rows, veh, prm, st, out, n, ws)
+        quiet = predict_stage(dk, rows, veh, prm, st, out, n, ws)
         if quiet:
             n_quiet += 1
         elif ns == 1:   # the one-sample solve: B -> rhs -> uh[0] -> B
@@ -539,5 +540,26 @@ def run(dk, rows, veh, prm, st, infl, out, n0, n1):
             copy(ws[4][0], ws[3][:, 0])
         else:
             band_solve_multi(dk.LT, ws[3], np.int64(0))
-        correct(rows, veh, prm, st, infl, out, n, quiet, ws)
+        correct_stage(rows, veh, prm, st, infl, out, n, quiet, ws)
     return n_quiet
+
+
+# The stages callable from Python (a factor held outside numba: ``_solver._run_steps``),
+# compiled only when used; ``run`` calls the stages above, which have no CPython wrapper
+# (less to compile on the first run).
+@nb.njit(cache=True)
+def begin(rows, veh, prm, st, out):
+    """:func:`begin_stage` from Python."""
+    begin_stage(rows, veh, prm, st, out)
+
+
+@nb.njit(cache=True)
+def predict(dk, rows, veh, prm, st, out, n, ws):
+    """:func:`predict_stage` from Python."""
+    return predict_stage(dk, rows, veh, prm, st, out, n, ws)
+
+
+@nb.njit(cache=True)
+def correct(rows, veh, prm, st, infl, out, n, quiet, ws):
+    """:func:`correct_stage` from Python."""
+    correct_stage(rows, veh, prm, st, infl, out, n, quiet, ws)
