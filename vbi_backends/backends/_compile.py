@@ -147,9 +147,15 @@ def prepare_run(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl
             return
         stage = sigs["correct_stage"]
         proc = None if _cached(kern.correct_stage, stage) else _helper(stage)
-        for name in ("workspace", "begin_stage", "predict_stage", "band_solve",
-                     "band_solve_multi"):
-            getattr(kern, name).compile(sigs[name])
-        if proc is not None:
-            proc.wait()
+        try:
+            for name in ("workspace", "begin_stage", "predict_stage", "band_solve",
+                         "band_solve_multi"):
+                getattr(kern, name).compile(sigs[name])
+            if proc is not None:
+                proc.wait()
+        except BaseException:   # Ctrl-C or an error: the helper's work is not needed
+            if proc is not None:
+                proc.kill()
+                proc.wait()
+            raise
         kern.run.compile(sigs["run"])
