@@ -80,3 +80,21 @@ def test_stage_signatures_are_the_ones_run_compiles(tmp_path):
                          text=True, timeout=900)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().splitlines()[-1] == "missing: []"
+
+
+def test_prepare_run_is_free_once_compiled_and_survives_no_temp_folder(monkeypatch):
+    """Once the kernel is compiled (or loaded) in this process no helper is started; the
+    lock falls back to none when the temporary folder cannot be written."""
+    import vbi_backends as vbi
+    from vbi_backends.backends import _compile
+
+    br = vbi.bridges.beam(spans=[20.0], EI=4.0e10, mass_per_length=15000.0, n_elements=8)
+    sc = vbi.Scenario(bridge=br, vehicle=vbi.vehicles.sprung_mass(), speed=20.0)
+    vbi.simulate(sc, "planar")
+    started = []
+    monkeypatch.setattr(_compile, "_helper", lambda sig: started.append(sig))
+    monkeypatch.setattr(_compile.tempfile, "gettempdir", lambda: "/nonexistent/folder")
+    with _compile._lock(kern):
+        pass
+    vbi.simulate(sc, "planar")
+    assert started == []

@@ -68,10 +68,15 @@ def _lock(kern: Any) -> Iterator[None]:
     except ImportError:  # pragma: no cover - not POSIX
         yield
         return
-    src = Path(kern.__file__)
-    stamp = f"{src.resolve()}:{src.stat().st_mtime_ns}".encode()
-    name = f"vbi-kernel-{hashlib.sha1(stamp).hexdigest()[:16]}.lock"
-    with open(Path(tempfile.gettempdir()) / name, "a") as fh:
+    try:
+        src = Path(kern.__file__)
+        stamp = f"{src.resolve()}:{src.stat().st_mtime_ns}".encode()
+        name = f"vbi-kernel-{hashlib.sha1(stamp).hexdigest()[:16]}.lock"
+        fh = open(Path(tempfile.gettempdir()) / name, "a")
+    except OSError:   # no writable temporary folder: compile without the lock
+        yield
+        return
+    with fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield
