@@ -36,9 +36,11 @@ in entries). The caches of the package, and why each exists:
   the default time step, Rayleigh damping and the modal basis ask for the same modes.
 - ``backends.modal``: the reduced bridges of the modal backend.
 - ``study.simulation``: generated roads (one per sample, reused by every cell).
+- ``study.plan``: the crossing plans of a study (one per cell, reused by every sample;
+  bounded in entries).
 - Small ``functools.lru_cache`` tables of cheap immutable inputs (study bridges and
-  vehicles by their table, tyre patches, coherence fits, the code identity): bounded in
-  entries only, each value small.
+  vehicles by their table, tyre patches, coherence fits, measured road files, the code
+  identity): bounded in entries only, each value small or shared with its caller.
 """
 
 from __future__ import annotations
