@@ -84,11 +84,14 @@ class ModalBackend(CoupledFEMBackend):
         if all(isinstance(sc.bridge, ModalBridge) for sc in scenarios):
             return super()._simulate_batch(scenarios)
         reduced, bridges = [], []
+        seen: dict[int, ModalBridge] = {}     # a batch shares one bridge object: key it once
         for sc in scenarios:
             br = sc.bridge
             if br.dimension == 2:
                 check_mesh(br, self.options["min_elements_per_span"])
-            mb = br if isinstance(br, ModalBridge) else self.modal_bridge(br)
+            if id(br) not in seen:
+                seen[id(br)] = br if isinstance(br, ModalBridge) else self.modal_bridge(br)
+            mb = seen[id(br)]
             reduced.append(dataclasses.replace(sc, bridge=mb))
             bridges.append(mb)
         outs = super()._simulate_batch(reduced)

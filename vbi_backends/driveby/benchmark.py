@@ -162,10 +162,13 @@ def driveby_study(data: Mapping[str, Any], *, source: str = "", base_dir: Any = 
     return Study.from_dict(d, source=source, base_dir=base_dir), cfg
 
 
-def _damaged(base: Any, case: dict[str, Any]) -> Any:
-    key = (damage_mod.fingerprint(base), json.dumps(case, sort_keys=True, default=str))
+def _damaged(base: Any, base_print: str, case: dict[str, Any]) -> tuple[Any, float]:
+    """The damaged bridge of ``case`` and its first natural frequency (Hz), cached per
+    process by the content digest ``base_print`` of ``base`` and the case."""
+    key = (base_print, json.dumps(case, sort_keys=True, default=str))
     if key not in _DAMAGED:
-        _DAMAGED[key] = damage_mod.apply(base, case)
+        br = damage_mod.apply(base, case)
+        _DAMAGED[key] = (br, float(br.eigen(1)[0][0]))
         while len(_DAMAGED) > _DAMAGED_SIZE:
             _DAMAGED.pop(next(iter(_DAMAGED)))
     return _DAMAGED[key]
@@ -246,13 +249,13 @@ def crossing_features(res: Result, vehicles: Any, sensor: Accelerometer,
     cps = sg.contact_point_from_accelerations(res, vehicles, acceleration=acc, dt=ds,
                                            highpass=highpass)
     out: dict[str, float] = {}
+    bps = sg.band_pass(cps, ds, band)             # column by column: each wheel's own bits
     for w, name in enumerate(names):
         on = res.on_deck[:, w] & np.isfinite(cp[:, w])
         out[f"f_exact_{name}"] = peak_frequency(cp[on, w], res.dt, band)
         m = _window(res, w, ts, dx)
         out[f"f_sensor_{name}"] = peak_frequency(cps[m, w], ds, band)
-        out[f"rms_sensor_{name}"] = float(np.sqrt(np.mean(sg.band_pass(cps[:, w], ds, band)[m]
-                                                          ** 2)))
+        out[f"rms_sensor_{name}"] = float(np.sqrt(np.mean(bps[m, w] ** 2)))
     out.update(_signals(res, cps, ts, names))
     cpt = np.stack([np.interp(res.t, ts, cps[:, w]) for w in range(res.n_wheels)], axis=1)
     for front, rear in sg.axle_pairs(res):
@@ -262,12 +265,12 @@ def crossing_features(res: Result, vehicles: Any, sensor: Accelerometer,
                                                  if m.sum() > 8 else math.nan)
     pairs = sg.left_right_pairs(res)
     diff = sg.left_right_difference(cpt, pairs)
+    bpd = sg.band_pass(diff, res.dt, band) if pairs else diff
     for i, (left, _) in enumerate(pairs):
         m = res.on_deck[:, left]
         tag = names[left][:-1]
         out[f"f_lr_{tag}"] = peak_frequency(diff[m, i], res.dt, band)
-        out[f"rms_lr_{tag}"] = float(np.sqrt(np.mean(sg.band_pass(diff[:, i], res.dt, band)[m]
-                                                     ** 2)))
+        out[f"rms_lr_{tag}"] = float(np.sqrt(np.mean(bpd[m, i] ** 2)))
     return out
 
 
@@ -281,11 +284,13 @@ def driveby_task(study: Any, task: Any, *, config: Mapping[str, Any]) -> dict[st
 
     cfg = parse_config(config)
     base = simulation.build_bridge(study)
-    f_healthy = float(base.eigen(1)[0][0])
+    base_print = damage_mod.fingerprint(base)
+    f_healthy = _damaged(base, base_print, cfg.damage[0])[1]       # the first state: healthy
     band = cfg.band or (0.6 * f_healthy, 1.4 * f_healthy)
     sensor = Accelerometer.from_table(cfg.sensor)
     seed = task.seed_sequence(study.seed)
     opts = study.backend_options.get(task.backend, {})
+    backend = vbi.get_backend(task.backend)      # resolved once for the task's crossings
     studies, roads = [], []
     for cls in cfg.classes:
         road_table = {k: v for k, v in study.road.items() if k not in ("gd0", "w")}
@@ -296,16 +301,16 @@ def driveby_task(study: Any, task: Any, *, config: Mapping[str, Any]) -> dict[st
     rough = [i for i, r in enumerate(roads) if r is not None]
     out: dict[str, float] = {}
     for case, label in zip(cfg.damage, cfg.labels):
-        br = _damaged(base, case)
+        br, f_true = _damaged(base, base_print, case)
         scs = [simulation.scenario_for(st, task, r, bridge=br) for st, r in zip(studies, roads)]
         # the rough classes differ only in their road: one batch (one reduction, block
         # right-hand sides; equal to one-at-a-time runs to round-off)
-        runs = dict(zip(rough, vbi.simulate_batch([scs[i] for i in rough], backend=task.backend,
+        runs = dict(zip(rough, vbi.simulate_batch([scs[i] for i in rough], backend=backend,
                                                   **opts))) if rough else {}
         for i, sc in enumerate(scs):
-            res = runs[i] if i in runs else vbi.simulate(sc, backend=task.backend, **opts)
+            res = runs[i] if i in runs else vbi.simulate(sc, backend=backend, **opts)
             feats = crossing_features(res, [p.vehicle for p in sc.passes], sensor, seed, band,
                                       cfg.highpass)
-            feats["f_true"] = float(br.eigen(1)[0][0])
+            feats["f_true"] = f_true
             out.update({f"{k}@{cfg.classes[i]}@{label}": v for k, v in feats.items()})
     return out

@@ -34,6 +34,8 @@ import scipy.signal as sig
 
 from roadsurf.checks import check_positive
 
+from .signals import butterworth_sos
+
 __all__ = ["SENSOR_STREAM", "Accelerometer", "sensor_seed"]
 
 #: Spawn-key element of the sensor streams (any fixed number apart from the road's).
@@ -142,8 +144,8 @@ class Accelerometer:
                              f"{1 / dt:g} Hz; use a smaller dt")
         x = a
         if self.antialias is not None:
-            sos = sig.butter(self.antialias_order, float(self.antialias) * fs, "lowpass",
-                             fs=1.0 / dt, output="sos")
+            sos = butterworth_sos(self.antialias_order, float(self.antialias) * fs, "lowpass",
+                                  1.0 / dt)
             x = sig.sosfilt(sos, a, axis=0)
         ts = np.arange(t[0], t[-1] + 1e-12, 1.0 / fs)
         x2 = x.reshape(len(t), -1)

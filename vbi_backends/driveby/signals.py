@@ -24,6 +24,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -31,15 +32,50 @@ import scipy.signal as sig
 
 from ..result import Result, contact_model, tyre_compression
 
-__all__ = ["axle_pairs", "axle_residual", "band_pass", "contact_point_from_accelerations",
-           "integrate", "left_right_difference", "left_right_pairs", "on_deck_window"]
+__all__ = ["axle_pairs", "axle_residual", "band_pass", "butterworth_sos",
+           "contact_point_from_accelerations", "integrate", "left_right_difference",
+           "left_right_pairs", "on_deck_window"]
+
+
+def butterworth_sos(order: int, corner: float | tuple[float, float], btype: str, fs: float
+                    ) -> np.ndarray:
+    """Second-order sections of a digital Butterworth filter (:func:`scipy.signal.butter`).
+
+    Memoised per process (a drive-by grid designs the same few filters for every
+    crossing); each call returns its own copy.
+
+    Parameters
+    ----------
+    order : int
+        Filter order.
+    corner : float or (float, float)
+        Corner frequency, or the (low, high) band, Hz.
+    btype : str
+        ``"lowpass"``, ``"highpass"`` or ``"bandpass"``.
+    fs : float
+        Sampling rate, Hz.
+
+    Returns
+    -------
+    ndarray, shape (n_sections, 6)
+    """
+    wn = tuple(float(c) for c in corner) if np.ndim(corner) else float(corner)
+    return _butterworth_sos(int(order), wn, str(btype), float(fs)).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _butterworth_sos(order: int, wn: float | tuple[float, ...], btype: str, fs: float
+                     ) -> np.ndarray:
+    sos = sig.butter(order, list(wn) if isinstance(wn, tuple) else wn, btype, fs=fs,
+                     output="sos")
+    sos.flags.writeable = False     # the cached design cannot be changed through a copy
+    return sos
 
 
 def _highpass(x: np.ndarray, dt: float, highpass: float, order: int) -> np.ndarray:
     if highpass <= 0:
         return x
-    sos = sig.butter(order, highpass, "highpass", fs=1.0 / dt, output="sos")
-    return sig.sosfiltfilt(sos, x, axis=0)
+    return sig.sosfiltfilt(butterworth_sos(order, highpass, "highpass", 1.0 / dt), x, axis=0)
 
 
 def band_pass(x: np.ndarray, dt: float, band: tuple[float, float], order: int = 4
@@ -49,8 +85,7 @@ def band_pass(x: np.ndarray, dt: float, band: tuple[float, float], order: int = 
     if not 0 < lo < hi < 0.5 / dt:
         raise ValueError(f"band must be (low, high) Hz with 0 < low < high < Nyquist "
                          f"{0.5 / dt:g} Hz; got {band!r}")
-    sos = sig.butter(order, [lo, hi], "bandpass", fs=1.0 / dt, output="sos")
-    return sig.sosfiltfilt(sos, x, axis=0)
+    return sig.sosfiltfilt(butterworth_sos(order, (lo, hi), "bandpass", 1.0 / dt), x, axis=0)
 
 
 def integrate(a: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
