@@ -129,7 +129,9 @@ def contact_point_from_accelerations(res: Result, vehicles: Any, *,
     a = res.vehicle_acceleration if acceleration is None else np.asarray(acceleration, float)
     step = res.dt if dt is None else float(dt)
     v, u = integrate(a, step)
-    a, v, u = (_highpass(x, step, highpass, order) for x in (a, v, u))
+    n = a.shape[1]                     # one filter call: the columns are filtered apart
+    a, v, u = (np.ascontiguousarray(x) for x in np.split(
+        _highpass(np.concatenate([a, v, u], axis=1), step, highpass, order), [n, 2 * n], axis=1))
     rhs = a @ cm.M.T + v @ cm.C.T + u @ cm.K.T                 # (n, n_vdof) = dP @ W
     dp = np.linalg.lstsq(cm.W.T, rhs.T, rcond=None)[0].T       # (n, n_wheels)
     return u @ cm.W.T + tyre_compression(dp, cm.k, cm.c, step)
