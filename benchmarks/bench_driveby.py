@@ -61,20 +61,37 @@ def grid(samples: int) -> dict:
     }
 
 
-def _grid_run(samples: int, workers: int, folder: Path) -> int:
-    """Run (or resume) the grid in ``folder`` and write its dataset; the crossings."""
+def _cpu() -> float:
+    """CPU seconds of this interpreter and of its reaped workers."""
+    return sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),
+                                                  resource.getrusage(resource.RUSAGE_CHILDREN)))
+
+
+def _grid_run(samples: int, workers: int, folder: Path) -> list[float]:
+    """Run (or resume) the grid in ``folder`` as ``vbi driveby`` does and write its dataset.
+
+    Returns the crossings, then wall and CPU seconds of the tasks (the pool's run), then
+    of the study's generic outputs (``metrics.csv``, ``summary.csv``, ``report.md``:
+    the same ``run_study`` call with nothing left to run) and the dataset.
+    """
     study, cfg = driveby_study(grid(samples))
+    t0, c0 = time.perf_counter(), _cpu()
+    run_study(study, folder / "study", workers=workers, figures=False, force=True,
+              write_outputs=False)
+    t1, c1 = time.perf_counter(), _cpu()
     run_study(study, folder / "study", workers=workers, figures=False, force=True)
     table = long_table(read_metrics(folder / "study"), cfg.classes, cfg.labels,
                        float(build_bridge(study).eigen(1)[0][0]))
     write_dataset(folder, table)
-    return len(table["sample"])
+    t2, c2 = time.perf_counter(), _cpu()
+    return [len(table["sample"]), t1 - t0, c1 - c0, t2 - t1, c2 - c1]
 
 
-def _run(samples: int, workers: int, folder: Path) -> tuple[float, float, int]:
-    """Wall time (s), CPU time (s) and crossings of one grid run in a fresh interpreter
-    (as ``vbi driveby``: imports, pool start, workers' set-up included). The CPU time is
-    that of the interpreter and its workers, all reaped when it exits."""
+def _run(samples: int, workers: int, folder: Path) -> dict[str, float]:
+    """One grid run in a fresh interpreter (as ``vbi driveby``: imports, pool start,
+    workers' set-up included): ``wall`` and ``cpu`` (s) of the whole run (the
+    interpreter and its workers, all reaped when it exits), the crossings ``n`` and the
+    phases of :func:`_grid_run` (``tasks_wall``, ``tasks_cpu``, ``out_wall``, ``out_cpu``)."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, __file__, "--child", str(samples), str(workers),
@@ -82,12 +99,45 @@ def _run(samples: int, workers: int, folder: Path) -> tuple[float, float, int]:
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-    return wall, cpu, int(out.stdout.split()[-1])
+    n, tw, tc, ow, oc = (float(v) for v in out.stdout.split()[-5:])
+    return {"wall": wall, "cpu": cpu, "n": int(n), "tasks_wall": tw, "tasks_cpu": tc,
+            "out_wall": ow, "out_cpu": oc}
 
 
 def _same(a: Path, b: Path) -> bool:
     return all((a / f).read_bytes() == (b / f).read_bytes()
                for f in ("dataset.csv", "dataset.npz"))
+
+
+def _report(r1: dict[str, float], r2: dict[str, float], samples: int, workers: int,
+            load0: tuple[float, ...], load1: tuple[float, ...]) -> list[str]:
+    """The Markdown lines of the figures: a table of both runs and the per-crossing CPU
+    cost of the tasks (the increment between the runs), extrapolated to 7,200 crossings
+    (the first run's tasks plus 49 / ``samples`` increments). The outputs are not
+    extrapolated: their cost is not linear in the samples (one sample gives no
+    intervals)."""
+    n, k = r1["n"], (50 - samples) / samples
+    inc = max(r2["tasks_cpu"] - r1["tasks_cpu"], 0.0)
+    tasks_full = r1["tasks_cpu"] + inc * k
+    rows = [f"| {r['n']} | {r['wall']:.1f} | {r['cpu']:.1f} | {r['tasks_wall']:.1f} | "
+            f"{r['tasks_cpu']:.1f} | {r['out_wall']:.1f} | {r['out_cpu']:.1f} | {workers} |"
+            for r in (r1, r2)]
+    return [
+        f"Grid: 4 damage states x 3 classes x 4 descriptions x 3 speeds x {samples} and "
+        f"{2 * samples} samples ({n} and {r2['n']} crossings), H20-44 on `girder_bridge` "
+        f"(40 x 16), `modal`, {workers} workers, each run a fresh `python` as `vbi driveby` "
+        "(imports, pool start, the workers' set-up included); load average "
+        f"{load0[0]:.1f} at start, {load1[0]:.1f} at end. Seconds; CPU = the run's "
+        "interpreter and workers (not inflated by the load of a shared machine); 'tasks' = "
+        "the crossings in the pool, 'outputs' = the study's generic `metrics.csv`, "
+        "`summary.csv`, `report.md` plus the drive-by dataset, in the main process.", "",
+        "| crossings | wall | CPU | tasks wall | tasks CPU | outputs wall | outputs CPU "
+        "| workers |", "|---|---|---|---|---|---|---|---|", *rows, "",
+        f"Tasks: {inc / n * 1e3:.0f} ms CPU per further crossing; 7,200 crossings "
+        f"{tasks_full / 60:.1f} CPU-min (set-up included), i.e. "
+        f"**{tasks_full / 60 / workers:.1f} min** on {workers} idle cores. Outputs (one "
+        f"core): {r1['out_cpu']:.0f} s CPU with {samples} sample(s), {r2['out_cpu']:.0f} s "
+        f"with {2 * samples}; not extrapolated (not linear in the samples).", ""]
 
 
 def main() -> None:
@@ -98,42 +148,20 @@ def main() -> None:
                     help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
-        print(_grid_run(int(args.child[0]), int(args.child[1]), Path(args.child[2])))
+        print(*_grid_run(int(args.child[0]), int(args.child[1]), Path(args.child[2])))
         return
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
-        wall, cpu, n = _run(args.samples, args.workers, Path(tmp) / "wn")
+        r1 = _run(args.samples, args.workers, Path(tmp) / "wn")
         _run(args.samples, 1, Path(tmp) / "w1")
         same = _same(Path(tmp) / "w1", Path(tmp) / "wn")
-        wall2, cpu2, _ = _run(2 * args.samples, args.workers, Path(tmp) / "w2")
+        r2 = _run(2 * args.samples, args.workers, Path(tmp) / "w2")
         _run(2 * args.samples, args.workers, Path(tmp) / "wn")        # resumed: grown grid
         resumed = _same(Path(tmp) / "wn", Path(tmp) / "w2")
     load1 = os.getloadavg()
-    step = max(wall2 - wall, 0.0)
-    full = wall + step * (50 - args.samples) / args.samples
-    cstep = max(cpu2 - cpu, 0.0)
-    cfull = cpu + cstep * (50 - args.samples) / args.samples
     lines = [BEGIN, *machine_header("Drive-by benchmark grid (`bench_driveby.py`)", load0,
-                                    load1),
-             f"Grid: 4 damage states x 3 classes x 4 descriptions x 3 speeds x {args.samples} "
-             f"samples = {n} crossings, H20-44 on `girder_bridge` (40 x 16), `modal`, "
-             f"{args.workers} workers, each run a fresh `python` (imports, pool start and the "
-             f"workers' set-up included): **{wall:.1f} s** wall; with {2 * args.samples} "
-             f"samples {wall2:.1f} s, so {step / n * 1e3:.0f} ms per further crossing.", "",
-             f"Extrapolated to the issue's 50 samples (7,200 crossings): **{full / 60:.1f} min** "
-             f"on {args.workers} workers at this load (first run + the per-sample increment; "
-             "target < 10 min).", "",
-             f"CPU time (the run's interpreter and workers; the load of a shared machine does "
-             f"not inflate it): {cpu:.1f} s for the first run, {cpu2:.1f} s with "
-             f"{2 * args.samples} samples, so {cstep / n * 1e3:.0f} ms per further crossing; "
-             f"7,200 crossings: {cfull / 60:.1f} CPU-min, i.e. **{cfull / 60 / args.workers:.1f}"
-             f" min** on {args.workers} idle cores.", "",
-             "| crossings | wall (s) | CPU (s) | workers | load (start, end) |",
-             "|---|---|---|---|---|",
-             f"| {n} | {wall:.1f} | {cpu:.1f} | {args.workers} | {load0[0]:.1f}, {load1[0]:.1f} |",
-             f"| {2 * n} | {wall2:.1f} | {cpu2:.1f} | {args.workers} | {load0[0]:.1f}, "
-             f"{load1[0]:.1f} |",
-             f"| 7,200 (extrapolated) | {full:.0f} | {cfull:.0f} | {args.workers} | |", "",
+                                    load1), *_report(r1, r2, args.samples, args.workers,
+                                                     load0, load1),
              f"Dataset byte-identical for 1 and {args.workers} workers ({args.samples}-sample "
              f"grid): {'yes' if same else 'NO'}; after a resume (the {args.samples}-sample "
              f"store grown to {2 * args.samples} samples vs a fresh run): "
