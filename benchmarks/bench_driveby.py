@@ -6,17 +6,18 @@ Run by hand::
     python benchmarks/bench_driveby.py [--samples N] [--workers W]
 
 The machine is shared, so it runs the FULL grid with few samples: ``--samples`` (default
-1) and twice that, each in a fresh pool, through ``vbi driveby``'s path (the study runner
-with ``W`` local workers). The difference of the two wall times is the cost of
+1) and twice that, each in a fresh interpreter, through ``vbi driveby``'s path (the study
+runner with ``W`` local workers), timing apart the tasks (the crossings in the pool) and
+the outputs written after them in the main process (the study's ``metrics.csv``,
+``summary.csv``, ``report.md`` and the drive-by dataset). It records wall and CPU time
+(:func:`resource.getrusage` of the reaped interpreter and workers), which the load of a
+shared machine does not inflate. The difference of the two runs' task CPU is the cost of
 ``--samples`` more samples without the per-run set-up (pool start, each worker's eigen-
-solutions and modal reductions of the damaged bridges); the 50-sample figure is the
-first run plus 49 / ``--samples`` such increments. It also checks that the dataset is
-byte-identical for 1 and ``W`` workers on the first grid, and after a resume (the first
-grid's store grown to twice the samples, against the fresh run). Every run is a fresh
-interpreter. Beside the wall times it records the CPU time of each run's interpreter and
-workers (:func:`resource.getrusage` of the reaped children), which the load of a shared
-machine does not inflate: the per-crossing CPU figure divided by the cores is the wall
-time of an idle machine.
+solutions and modal reductions of the damaged bridges); the 50-sample figure of the tasks
+is the first run plus 49 / ``--samples`` such increments, divided by the cores for an
+idle machine. The outputs are reported as measured (not linear in the samples). It also
+checks that the dataset is byte-identical for 1 and ``W`` workers on the first grid, and
+after a resume (the first grid's store grown to twice the samples, against the fresh run).
 Results go to its own section of ``benchmarks/RESULTS.md``.
 """
 
