@@ -48,9 +48,9 @@ def road_kind(road: Any) -> str:
         if y.ndim != 1 or z.shape != (len(y), len(x)):
             raise ValueError(f"tracks road needs y (n_tracks,) and z (n_tracks, nx) = "
                              f"({y.size}, {len(x)}); got z {z.shape}")
-        if len(y) > 1 and not np.all(np.isfinite(y)):
+        if not np.all(np.isfinite(y)):
             raise ValueError("road.y (track offsets) must be finite (m)")
-        check_increasing("road.y", y, unit="m, track offsets, right to left")
+        check_increasing("road.y", y, unit="m, track offsets")
         return "tracks"
     raise ValueError(f"road.z must be 1D (profile) or 2D (tracks); got shape {z.shape}")
 

@@ -28,9 +28,16 @@ from collections import namedtuple
 
 import numba as nb
 import numpy as np
+from numba.np.linalg import _LAPACK, ensure_lapack
+
+ensure_lapack()
+#: LAPACK ``?gesv`` through numba's helper (the routine ``np.linalg.solve`` calls):
+#: ``(kind, n, nrhs, a, lda, ipiv, b, ldb) -> info``, ``kind`` ``ord("d")``.
+_xgesv = _LAPACK().numba_xgesv(nb.float64)
 
 __all__ = ["Deck", "Influence", "Outputs", "Params", "Rows", "State", "Vehicles",
-           "band_solve", "begin", "correct", "predict", "run", "workspace"]
+           "band_solve", "begin", "begin_stage", "correct", "correct_stage", "predict",
+           "predict_stage", "run", "workspace"]
 
 #: Band factor transposed (``LT[k, d] = L[k + d, k]``) and the csr arrays of M, C, K.
 Deck = namedtuple("Deck", "LT Mp Mi Mv Cp Ci Cv Kp Ki Kv")
@@ -113,6 +120,14 @@ def csr_mv(ptr, idx, val, x, out, scale, accumulate):
             out[i] += scale * s
         else:
             out[i] = scale * s
+
+
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def copy(src, dst):
+    """``dst[:] = src`` for 1-D arrays of one size (an element loop: a slice assignment
+    compiles numba's shape-mismatch message, seconds on the first run)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
 
 
 @nb.njit(cache=True, no_cpython_wrapper=True)
@@ -278,6 +293,24 @@ def contact_terms(rows, veh, st, prm, infl, n, ondeck, uh, bu, qh, bq, sh, e, ke
 
 
 @nb.njit(cache=True, no_cpython_wrapper=True)
+def gesv(St, f):
+    """Solve ``S x = f`` in place (``f`` becomes ``x``) for ``St`` the matrix ``S`` in
+    Fortran order (C-order ``S.T``, overwritten), by LAPACK ``dgesv`` (LU with partial
+    pivoting) as ``np.linalg.solve`` calls it, without its argument checks and copies."""
+    n = f.shape[0]
+    for i in range(n):
+        if not np.isfinite(f[i]):
+            raise ValueError("Array must not contain infs or NaNs.")
+        for j in range(n):
+            if not np.isfinite(St[i, j]):
+                raise ValueError("Array must not contain infs or NaNs.")
+    ipiv = np.empty(n, dtype=np.int32)
+    info = _xgesv(np.int8(100), n, np.int64(1), St.ctypes, n, ipiv.ctypes, f.ctypes, n)
+    if info != 0 or ipiv.shape[0] != St.shape[0]:   # (keeps ipiv and St alive)
+        raise np.linalg.LinAlgError("Matrix is singular to machine precision.")
+
+
+@nb.njit(cache=True, no_cpython_wrapper=True)
 def active_set(veh, prm, contact, sh, e, ke, A, P):
     """Unilateral contact forces ``P`` of the step: the active set iterated to
     consistency (tensile wheels lift off, penetrating lifted wheels land). Updates
@@ -303,17 +336,17 @@ def active_set(veh, prm, contact, sh, e, ke, A, P):
             if not is_force[w]:
                 P[w] = 0.0
         if na > 0:
-            S = np.empty((na, na))
+            St = np.empty((na, na))   # the matrix S transposed: S in Fortran order
             f = np.empty(na)
             for i1 in range(na):
                 wi = ids[i1]
                 for j1 in range(na):
-                    S[i1, j1] = ap * ke[wi] * A[wi, ids[j1]]
-                S[i1, i1] += 1.0
+                    St[j1, i1] = ap * ke[wi] * A[wi, ids[j1]]
+                St[i1, i1] += 1.0
                 f[i1] = e[wi] + ke[wi] * sh[wi]
-            sol = np.linalg.solve(S, f)
+            gesv(St, f)
             for i1 in range(na):
-                P[ids[i1]] = sol[i1]
+                P[ids[i1]] = f[i1]
         changed = False
         for w in range(nw):
             if is_force[w]:
@@ -361,12 +394,12 @@ def record(rows, st, out, n, quiet, store_hist):
     else:
         csr_mv(rows.Op, rows.Oi, rows.Ov, st.u, out.disp[n], 1.0, np.bool_(False))
         csr_mv(rows.Qp, rows.Qi, rows.Qv, st.u, out.mom[n], 1.0, np.bool_(False))
-    out.P[n] = st.P
-    out.contact[n] = st.contact
-    out.q[n] = st.q
-    out.qdd[n] = st.qdd
+    copy(st.P, out.P[n])
+    copy(st.contact, out.contact[n])
+    copy(st.q, out.q[n])
+    copy(st.qdd, out.qdd[n])
     if store_hist:
-        out.hist[n] = st.u
+        copy(st.u, out.hist[n])
 
 
 @nb.njit(cache=True, no_cpython_wrapper=True)
@@ -430,8 +463,8 @@ def workspace(ns, nb_, nv, nw):
             np.zeros((ns, nb_)), np.zeros((ns, nb_)), work, np.empty((2, ns)))
 
 
-@nb.njit(cache=True)
-def begin(rows, veh, prm, st, out):
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def begin_stage(rows, veh, prm, st, out):
     """Record step 0 of every sample and set ``st.at_rest`` (the skip is on and every
     sample's bridge starts exactly at rest)."""
     at_rest = prm.skip_rest
@@ -445,8 +478,8 @@ def begin(rows, veh, prm, st, out):
     st.at_rest[0] = at_rest
 
 
-@nb.njit(cache=True)
-def predict(dk, rows, veh, prm, st, out, n, ws):
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def predict_stage(dk, rows, veh, prm, st, out, n, ws):
     """First half of step n -> n+1: True if the step is quiet (the bridge exactly at rest
     and no wheel row nor deck load on the deck at n and n+1: its bridge work is skipped);
     otherwise the bridge right-hand side of sample ``s`` in column ``s`` of ``ws[3]``
@@ -462,15 +495,15 @@ def predict(dk, rows, veh, prm, st, out, n, ws):
     return quiet
 
 
-@nb.njit(cache=True)
-def correct(rows, veh, prm, st, infl, out, n, quiet, ws):
+@nb.njit(cache=True, no_cpython_wrapper=True)
+def correct_stage(rows, veh, prm, st, infl, out, n, quiet, ws):
     """Second half of step n -> n+1, after :func:`predict` and the solve of ``B``: per
     sample, the contact forces (its own active set) and the deck, vehicle and output
     updates (:func:`contact_step`)."""
     B, uh, bu, work = ws[3], ws[4], ws[5], ws[6]
     for s in range(st.u.shape[0]):
         if not quiet:
-            uh[s] = B[:, s]
+            copy(B[:, s], uh[s])
         v_s, st_s, out_s = sample(veh, st, out, s)
         contact_step(rows, v_s, prm, st_s, infl, out_s, n, quiet, uh[s], bu[s], work)
 
@@ -495,17 +528,38 @@ def run(dk, rows, veh, prm, st, infl, out, n0, n1):
     ns = st.u.shape[0]
     ws = workspace(ns, st.u.shape[1], st.q.shape[1], st.P.shape[1])
     if n0 == 0:
-        begin(rows, veh, prm, st, out)
+        begin_stage(rows, veh, prm, st, out)
     n_quiet = 0
     for n in range(n0, n1):
-        quiet = predict(dk, rows, veh, prm, st, out, n, ws)
+        quiet = predict_stage(dk, rows, veh, prm, st, out, n, ws)
         if quiet:
             n_quiet += 1
         elif ns == 1:   # the one-sample solve: B -> rhs -> uh[0] -> B
-            ws[2][:] = ws[3][:, 0]
+            copy(ws[3][:, 0], ws[2])
             band_solve(dk.LT, ws[2], ws[4][0])
-            ws[3][:, 0] = ws[4][0]
+            copy(ws[4][0], ws[3][:, 0])
         else:
             band_solve_multi(dk.LT, ws[3], np.int64(0))
-        correct(rows, veh, prm, st, infl, out, n, quiet, ws)
+        correct_stage(rows, veh, prm, st, infl, out, n, quiet, ws)
     return n_quiet
+
+
+# The stages callable from Python (a factor held outside numba: ``_solver._run_steps``),
+# compiled only when used; ``run`` calls the stages above, which have no CPython wrapper
+# (less to compile on the first run).
+@nb.njit(cache=True)
+def begin(rows, veh, prm, st, out):
+    """:func:`begin_stage` from Python."""
+    begin_stage(rows, veh, prm, st, out)
+
+
+@nb.njit(cache=True)
+def predict(dk, rows, veh, prm, st, out, n, ws):
+    """:func:`predict_stage` from Python."""
+    return predict_stage(dk, rows, veh, prm, st, out, n, ws)
+
+
+@nb.njit(cache=True)
+def correct(rows, veh, prm, st, infl, out, n, quiet, ws):
+    """:func:`correct_stage` from Python."""
+    correct_stage(rows, veh, prm, st, infl, out, n, quiet, ws)

@@ -15,27 +15,9 @@ system, the bridge effective matrix factorised once, the contacts coupled by
 a low-rank Schur complement (:mod:`vbi_backends.backends._solver`, shared with
 ``planar``, ``vertical`` and ``modal``).
 
-Penalty contact
----------------
-``penalty`` = ``kc`` (N/m), the linear penalty stiffness of the tyre-deck
-contact, in series with the tyre (``kt kc / (kt + kc)``):
-
-* ``"auto"`` (default): ``kc = 1000 * max(kt)`` over the vehicles' tyres,
-  which changes the tyre stiffness by ``kt / (kt + kc) <= 0.1 %``;
-* a number: that stiffness; a penalty below ``100 kt`` (error > 1 %) gives a
-  ``UserWarning`` stating the resulting tyre-stiffness error and the static
-  contact penetration ``P0 / kc``;
-* ``None``: exact (rigid) contact, no penalty.
-
-With the default massless contact point the penalty cannot destabilise the
-(unconditionally stable) integrator and never stiffens the tyre beyond
-``kt``, so it has no time-step limit. With ``contact_mass = m`` (kg per
-wheel) the contact point becomes a small body between the tyre and the
-penalty spring (as in a commercial-code contact node), with contact damping
-``2 * 0.5 * sqrt(kc m)`` (half critical); the contact
-oscillation ``f_c = sqrt((kt + kc) / m) / (2 pi)`` must then be resolved:
-``dt <= 1 / (10 f_c)``, otherwise ``ValueError`` naming ``penalty``,
-``contact_mass`` and the bound.
+Penalty contact (``penalty``, the linear contact stiffness in series with the tyre,
+``"auto"`` = 1000 times the stiffest tyre) and the optional contact mass are described
+in ``docs/backends.md``.
 
 Options
 -------
@@ -70,6 +52,8 @@ import warnings
 from typing import Any, ClassVar
 
 import numpy as np
+
+from roadsurf.checks import check_hht_alpha
 
 from ..scenario import Scenario
 from ..vehicles.model import BodySpec, SpringSpec, Vehicle, VehicleSpec, WheelSpec, build
@@ -151,9 +135,7 @@ class CoupledFEMBackend(Backend):
 
     def _check_options(self) -> None:
         o = self.options
-        a = o["alpha"]
-        if not isinstance(a, (int, float)) or not -1 / 3 - 1e-12 <= a <= 0:
-            raise ValueError(f"option alpha must be a number in [-1/3, 0]; got {a!r}")
+        check_hht_alpha("option alpha", o["alpha"])
         kc = o["penalty"]
         if not (kc is None or kc == "auto" or (isinstance(kc, (int, float))
                                                 and math.isfinite(kc) and kc > 0)):
