@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .study import add_runner_arguments
+from .study import add_runner_arguments, run_benchmark
 
 try:  # Python >= 3.11
     import tomllib
@@ -60,44 +60,11 @@ def load(path: str | None) -> tuple[Any, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vbi_backends.driveby.dataset import long_table, write_dataset, write_scorecard
-    from vbi_backends.study import StudyError, read_metrics, run_study
-    from vbi_backends.study.simulation import build_bridge
-
     if args.template:
         sys.stdout.write(template_path().read_text(encoding="utf-8"))
         return 0
     if args.workers is not None and args.workers < 1:
-        raise StudyError(f"--workers must be >= 1; got {args.workers}")
-    study, cfg = load(args.file)
-    if args.samples is not None:
-        study = study.with_overrides(samples=args.samples)
-    out = Path(args.output) if args.output else Path(f"{study.name}-results")
-    client = executor = None
-    if args.scheduler:
-        from vbi_backends.commands.study import connect_scheduler
+        from vbi_backends.study import StudyError
 
-        client = connect_scheduler(args.scheduler, args.timeout)
-        executor = client.get_executor(pure=False)
-    try:
-        res = run_study(study, out / "study", executor=executor, workers=args.workers,
-                        force=args.force, figures=False, failure_stream=sys.stderr)
-    except KeyboardInterrupt:
-        print(f"vbi driveby: interrupted; finished tasks are saved in {out / 'study'}; rerun "
-              "the same command to resume", file=sys.stderr)
-        return 130
-    finally:
-        if client is not None:
-            client.close()
-    f_healthy = float(build_bridge(study).eigen(1)[0][0])
-    table = long_table(read_metrics(out / "study"), cfg.classes, cfg.labels, f_healthy)
-    write_dataset(out, table)
-    write_scorecard(out, table, classes=cfg.classes, labels=cfg.labels, f_healthy=f_healthy,
-                    seed=study.seed, figures=args.figures)
-    n = len(table["sample"])
-    print(f"{study.name}: {res.n_tasks} tasks x {len(cfg.classes)} classes x "
-          f"{len(cfg.labels)} damage states = {n} crossings ({res.n_skipped} tasks already "
-          f"done, {res.n_ran} run now, {res.n_failed_total} failed) in {res.elapsed:.1f} s")
-    print(f"results in {out}/: dataset.csv, dataset.npz, data_dictionary.md, report.md"
-          + (", figures/" if args.figures else ""))
-    return 1 if res.n_failed_total else 0
+        raise StudyError(f"--workers must be >= 1; got {args.workers}")
+    return run_benchmark(args, *load(args.file))

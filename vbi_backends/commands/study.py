@@ -12,6 +12,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+try:  # Python >= 3.11
+    import tomllib
+except ImportError:  # pragma: no cover - Python 3.10 (the tomli dependency)
+    import tomli as tomllib
+
 NAME = "study"
 HELP = """Run a paired Monte Carlo study: samples x speeds x road descriptions x backends.
 
@@ -20,6 +25,8 @@ same command resumes and computes only the missing (and failed) tasks. Writes
 metrics.csv (one row per task), summary.csv (mean, std, percentiles, paired
 differences against the reference description with confidence intervals) and
 report.md with figures. Without a study file, runs the small built-in demo study.
+A file with a [driveby] table is a drive-by benchmark: it runs exactly as
+`vbi driveby FILE` (store in <output>/study/, dataset and score card in <output>/).
 
 Output files that you edited since the study wrote them (e.g. report.md) are
 kept: the new content goes to report.new.md etc. (--overwrite replaces them).
@@ -176,6 +183,105 @@ def show_failures(out: Path) -> int:
     return 0
 
 
+def run_benchmark(args: argparse.Namespace, study: Any, cfg: Any, *, prog: str = "vbi driveby",
+                  **runner: Any) -> int:
+    """Run a loaded benchmark with the options of :func:`add_runner_arguments`, write its
+    dataset and score card; the exit status (``vbi driveby`` and ``vbi study`` of a file
+    with a ``[driveby]`` table).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``workers`` (checked by the caller), ``samples``, ``output``, ``scheduler``,
+        ``timeout``, ``force``, ``figures``.
+    study : Study
+        :func:`vbi_backends.driveby.benchmark.driveby_study` of the file.
+    cfg : DrivebyConfig
+        Its ``[driveby]`` table.
+    prog : str
+        The command, for the messages.
+    **runner
+        Further keywords of :func:`vbi_backends.study.run_study` (``progress``,
+        ``batch``, ...: how the tasks run, not what they compute).
+    """
+    from vbi_backends.driveby.dataset import long_table, write_dataset, write_scorecard
+    from vbi_backends.study import read_metrics, run_study
+    from vbi_backends.study.simulation import build_bridge
+
+    if args.samples is not None:
+        study = study.with_overrides(samples=args.samples)
+    out = Path(args.output) if args.output else Path(f"{study.name}-results")
+    client = executor = None
+    if args.scheduler:
+        client = connect_scheduler(args.scheduler, args.timeout)
+        executor = client.get_executor(pure=False)
+    try:
+        res = run_study(study, out / "study", executor=executor, workers=args.workers,
+                        force=args.force, figures=False, failure_stream=sys.stderr, **runner)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; finished tasks are saved in {out / 'study'}; rerun "
+              "the same command to resume", file=sys.stderr)
+        return 130
+    finally:
+        if client is not None:
+            client.close()
+    f_healthy = float(build_bridge(study).eigen(1)[0][0])
+    table = long_table(read_metrics(out / "study"), cfg.classes, cfg.labels, f_healthy)
+    write_dataset(out, table)
+    write_scorecard(out, table, classes=cfg.classes, labels=cfg.labels, f_healthy=f_healthy,
+                    seed=study.seed, figures=args.figures)
+    n = len(table["sample"])
+    print(f"{study.name}: {res.n_tasks} tasks x {len(cfg.classes)} classes x "
+          f"{len(cfg.labels)} damage states = {n} crossings ({res.n_skipped} tasks already "
+          f"done, {res.n_ran} run now, {res.n_failed_total} failed) in {res.elapsed:.1f} s")
+    print(f"results in {out}/: dataset.csv, dataset.npz, data_dictionary.md, report.md"
+          + (", figures/" if args.figures else ""))
+    return 1 if res.n_failed_total else 0
+
+
+def driveby_data(path: str | None) -> dict[str, Any] | None:
+    """The parsed study file at ``path`` if it has a ``[driveby]`` table, else ``None``
+    (also for no file, an unreadable file or invalid TOML: :func:`load_study` reports
+    those)."""
+    if path is None:
+        return None
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    return data if "driveby" in data else None
+
+
+def _run_driveby(args: argparse.Namespace, data: dict[str, Any]) -> int:
+    """``vbi study FILE`` of a drive-by benchmark: the same run as ``vbi driveby FILE``
+    (its store in ``<output>/study/``, dataset and score card in ``<output>/``)."""
+    from vbi_backends.driveby.benchmark import driveby_study
+    from vbi_backends.study import StudyError
+
+    study, cfg = driveby_study(data, source=str(args.file))
+    if args.workers is not None and args.workers < 1:
+        raise StudyError(f"--workers must be >= 1; got {args.workers}")
+    if args.batch is not None and args.batch < 1:
+        raise StudyError(f"--batch must be >= 1; got {args.batch}")
+    out = Path(args.output) if args.output else Path(f"{study.name}-results")
+    if args.show_failures:
+        return show_failures(out / "study")
+    if args.dry_run:
+        from vbi_backends.study.runner import check_grid_size, prepare_task
+
+        if args.samples is not None:
+            study = study.with_overrides(samples=args.samples)
+        check_grid_size(study, out / "study")
+        prepare_task(study)
+        print(f"drive-by benchmark {study.name!r}: {study.grid_text()} x "
+              f"{len(cfg.classes)} classes x {len(cfg.labels)} damage states -> {out}")
+        return 0
+    with _interrupt_handlers():
+        return run_benchmark(args, study, cfg, prog="vbi study", progress=args.progress,
+                             overwrite=args.overwrite, keep_other_code=args.keep_other_code,
+                             batch=args.batch or (4 if args.scheduler else None))
+
+
 def run(args: argparse.Namespace) -> int:
     from vbi_backends.study import StudyError, load_study, run_study
 
@@ -188,6 +294,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.show_failures and args.output:
         return show_failures(Path(args.output))
+    data = driveby_data(args.file)
+    if data is not None:
+        return _run_driveby(args, data)
     study = load_study(args.file)
     if args.samples is not None:
         study = study.with_overrides(samples=args.samples)

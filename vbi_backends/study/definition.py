@@ -808,6 +808,10 @@ def road_psd(road: Mapping[str, Any]) -> Any:
 # ----------------------------------------------------------------------------
 
 def _check_sections(data: Mapping[str, Any]) -> None:
+    if "driveby" in data:       # the drive-by benchmark's table: its own loader
+        raise StudyError("study file: a [driveby] table makes the file a drive-by benchmark; "
+                         "run it with vbi study FILE or vbi driveby FILE, load it with "
+                         "vbi_backends.driveby.benchmark.driveby_study")
     _check_keys("study file", data, _SECTIONS)
     for req in ("study", "grid", "road", "bridge"):
         if req not in data:
