@@ -169,9 +169,12 @@ def template_path() -> Path:
 
 
 def show_failures(out: Path) -> int:
-    """Print the failed tasks stored in ``out`` with their full tracebacks; exit status."""
-    from vbi_backends.study.store import read_failures
+    """Print the failed tasks stored in ``out`` (or in ``out/study``, the store of a
+    drive-by benchmark) with their full tracebacks; exit status."""
+    from vbi_backends.study.store import STORE_NAME, read_failures
 
+    if not (out / STORE_NAME).exists() and (out / "study" / STORE_NAME).exists():
+        out = out / "study"                  # a drive-by benchmark's folder
     failures = read_failures(out)
     if not failures:
         print(f"no failed task in {out}")

@@ -55,6 +55,7 @@ the healthy bridge's first frequency).
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 import math
 from collections.abc import Mapping
@@ -104,6 +105,27 @@ def _label(case: Mapping[str, Any]) -> str:
     return "_".join(parts)
 
 
+def _check_damage_keys(case: Mapping[str, Any]) -> None:
+    """Refuse an unknown case name, an unknown or a missing keyword of a
+    ``[[driveby.damage]]`` entry before any task runs (the keywords of its
+    :data:`vbi_backends.damage.CASES` function)."""
+    name = case.get("case")
+    if name != "healthy" and name not in damage_mod.CASES:
+        raise ValueError(f"[driveby] damage: case must be one of "
+                         f"{['healthy', *damage_mod.CASES]}; got {name!r}")
+    params = ({} if name == "healthy" else
+              dict(list(inspect.signature(damage_mod.CASES[name]).parameters.items())[1:]))
+    allowed = ["case", "label", *params]
+    extra = sorted(set(case) - set(allowed))
+    if extra:
+        raise ValueError(f"[driveby] damage: unknown key(s) {extra} of case {name!r}; "
+                         f"allowed: {allowed}")
+    missing = [k for k, v in params.items() if v.default is inspect.Parameter.empty
+               and k not in case]
+    if missing:
+        raise ValueError(f"[driveby] damage: case {name!r} needs the key(s) {missing}")
+
+
 def parse_config(table: Mapping[str, Any] | None) -> DrivebyConfig:
     """Validate a ``[driveby]`` table.
 
@@ -122,6 +144,8 @@ def parse_config(table: Mapping[str, Any] | None) -> DrivebyConfig:
             raise ValueError(f"[driveby] classes: {c!r} is not an ISO 8608 class A-H or "
                              f"{SMOOTH!r}")
     dmg = [dict(d) for d in t.get("damage", ({"case": "healthy"},))]
+    for d in dmg:
+        _check_damage_keys(d)
     if not dmg or dmg[0].get("case") != "healthy":
         raise ValueError("[driveby] damage: the first state must be {case = 'healthy'} (the "
                          "reference of the damage index)")
