@@ -67,4 +67,7 @@ def run(args: argparse.Namespace) -> int:
         from vbi_backends.study import StudyError
 
         raise StudyError(f"--workers must be >= 1; got {args.workers}")
-    return run_benchmark(args, *load(args.file))
+    study, cfg = load(args.file)
+    if args.samples is not None:
+        study = study.with_overrides(samples=args.samples)
+    return run_benchmark(args, study, cfg, cluster_limit=False)

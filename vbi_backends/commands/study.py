@@ -186,17 +186,62 @@ def show_failures(out: Path) -> int:
     return 0
 
 
-def run_benchmark(args: argparse.Namespace, study: Any, cfg: Any, *, prog: str = "vbi driveby",
-                  **runner: Any) -> int:
-    """Run a loaded benchmark with the options of :func:`add_runner_arguments`, write its
-    dataset and score card; the exit status (``vbi driveby`` and ``vbi study`` of a file
-    with a ``[driveby]`` table).
+def run_on_executor(args: argparse.Namespace, study: Any, store: Path, *, prog: str,
+                    saved: Path, cluster_limit: bool = True, **options: Any) -> Any:
+    """:func:`vbi_backends.study.run_study` of ``study`` into ``store`` on local workers
+    (``--workers``) or a Dask cluster (``--scheduler``); ``None`` if interrupted.
 
     Parameters
     ----------
     args : argparse.Namespace
-        ``workers`` (checked by the caller), ``samples``, ``output``, ``scheduler``,
-        ``timeout``, ``force``, ``figures``.
+        The options of :func:`add_runner_arguments`.
+    study : Study
+    store : Path
+        The study's folder.
+    prog, saved : str, Path
+        The command and what holds the finished tasks, for the interruption message.
+    cluster_limit : bool
+        On a cluster, keep at most twice its threads in flight (and say when it has
+        no worker yet).
+    **options
+        Further keywords of ``run_study``.
+    """
+    from vbi_backends.study import run_study
+
+    client = None
+    if args.scheduler:
+        client = connect_scheduler(args.scheduler, args.timeout)
+        options["executor"] = client.get_executor(pure=False)  # every task is distinct
+        if cluster_limit:
+            nthreads = sum(client.nthreads().values())
+            if nthreads == 0:
+                print(f"vbi study: the Dask cluster at {args.scheduler} has no workers yet; "
+                      "tasks wait until workers join", file=sys.stderr)
+            options["max_in_flight"] = 2 * max(nthreads, 1)
+    try:
+        with _interrupt_handlers():
+            return run_study(study, store, workers=args.workers, force=args.force,
+                             failure_stream=sys.stderr, **options)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; finished tasks are saved in {saved}; rerun the same "
+              "command to resume", file=sys.stderr)
+        return None
+    finally:
+        if client is not None:
+            client.close()
+
+
+def run_benchmark(args: argparse.Namespace, study: Any, cfg: Any, *, prog: str = "vbi driveby",
+                  **runner: Any) -> int:
+    """Run a drive-by benchmark with the options of :func:`add_runner_arguments`, write
+    its dataset and score card; the exit status (``vbi driveby FILE`` and ``vbi study
+    FILE`` of a file with a ``[driveby]`` table).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``output``, ``workers``, ``scheduler``, ``timeout``, ``force``, ``figures``
+        (``workers`` and ``samples`` are applied by the caller).
     study : Study
         :func:`vbi_backends.driveby.benchmark.driveby_study` of the file.
     cfg : DrivebyConfig
@@ -204,30 +249,18 @@ def run_benchmark(args: argparse.Namespace, study: Any, cfg: Any, *, prog: str =
     prog : str
         The command, for the messages.
     **runner
-        Further keywords of :func:`vbi_backends.study.run_study` (``progress``,
-        ``batch``, ...: how the tasks run, not what they compute).
+        Further keywords of :func:`run_on_executor` (``progress``, ``batch``, ...: how
+        the tasks run, not what they compute).
     """
     from vbi_backends.driveby.dataset import long_table, write_dataset, write_scorecard
-    from vbi_backends.study import read_metrics, run_study
+    from vbi_backends.study import read_metrics
     from vbi_backends.study.simulation import build_bridge
 
-    if args.samples is not None:
-        study = study.with_overrides(samples=args.samples)
     out = Path(args.output) if args.output else Path(f"{study.name}-results")
-    client = executor = None
-    if args.scheduler:
-        client = connect_scheduler(args.scheduler, args.timeout)
-        executor = client.get_executor(pure=False)
-    try:
-        res = run_study(study, out / "study", executor=executor, workers=args.workers,
-                        force=args.force, figures=False, failure_stream=sys.stderr, **runner)
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted; finished tasks are saved in {out / 'study'}; rerun "
-              "the same command to resume", file=sys.stderr)
+    res = run_on_executor(args, study, out / "study", prog=prog, saved=out / "study",
+                          figures=False, **runner)
+    if res is None:
         return 130
-    finally:
-        if client is not None:
-            client.close()
     f_healthy = float(build_bridge(study).eigen(1)[0][0])
     table = long_table(read_metrics(out / "study"), cfg.classes, cfg.labels, f_healthy)
     write_dataset(out, table)
@@ -255,38 +288,21 @@ def driveby_data(path: str | None) -> dict[str, Any] | None:
     return data if "driveby" in data else None
 
 
-def _run_driveby(args: argparse.Namespace, data: dict[str, Any]) -> int:
-    """``vbi study FILE`` of a drive-by benchmark: the same run as ``vbi driveby FILE``
-    (its store in ``<output>/study/``, dataset and score card in ``<output>/``)."""
+def _load(path: str | None) -> tuple[Any, Any]:
+    """The study of ``path`` and its drive-by configuration (``None`` without a
+    ``[driveby]`` table)."""
+    from vbi_backends.study import load_study
+
+    data = driveby_data(path)
+    if data is None:
+        return load_study(path), None
     from vbi_backends.driveby.benchmark import driveby_study
-    from vbi_backends.study import StudyError
 
-    study, cfg = driveby_study(data, source=str(args.file))
-    if args.workers is not None and args.workers < 1:
-        raise StudyError(f"--workers must be >= 1; got {args.workers}")
-    if args.batch is not None and args.batch < 1:
-        raise StudyError(f"--batch must be >= 1; got {args.batch}")
-    out = Path(args.output) if args.output else Path(f"{study.name}-results")
-    if args.show_failures:
-        return show_failures(out / "study")
-    if args.dry_run:
-        from vbi_backends.study.runner import check_grid_size, prepare_task
-
-        if args.samples is not None:
-            study = study.with_overrides(samples=args.samples)
-        check_grid_size(study, out / "study")
-        prepare_task(study)
-        print(f"drive-by benchmark {study.name!r}: {study.grid_text()} x "
-              f"{len(cfg.classes)} classes x {len(cfg.labels)} damage states -> {out}")
-        return 0
-    with _interrupt_handlers():
-        return run_benchmark(args, study, cfg, prog="vbi study", progress=args.progress,
-                             overwrite=args.overwrite, keep_other_code=args.keep_other_code,
-                             batch=args.batch or (4 if args.scheduler else None))
+    return driveby_study(data, source=str(path))
 
 
 def run(args: argparse.Namespace) -> int:
-    from vbi_backends.study import StudyError, load_study, run_study
+    from vbi_backends.study import StudyError
 
     if args.template:
         if args.file is not None:
@@ -297,10 +313,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.show_failures and args.output:
         return show_failures(Path(args.output))
-    data = driveby_data(args.file)
-    if data is not None:
-        return _run_driveby(args, data)
-    study = load_study(args.file)
+    study, cfg = _load(args.file)
     if args.samples is not None:
         study = study.with_overrides(samples=args.samples)
     if args.workers is not None and args.workers < 1:
@@ -308,41 +321,27 @@ def run(args: argparse.Namespace) -> int:
     if args.batch is not None and args.batch < 1:
         raise StudyError(f"--batch must be >= 1; got {args.batch}")
     out = Path(args.output) if args.output else Path(f"{study.name}-results")
-    if args.show_failures:
-        return show_failures(out)
+    store = out if cfg is None else out / "study"    # a benchmark: dataset and score card
+    if args.show_failures:                           # in out/, its study in out/study/
+        return show_failures(store)
     if args.dry_run:
         from vbi_backends.study.runner import check_grid_size, prepare_task
 
-        check_grid_size(study, out)  # from the grid's size alone: instant at any size
-        prepare_task(study)          # the models are checked too
-        print(f"study {study.name!r}: {study.grid_text()} -> {out}")
+        check_grid_size(study, store)  # from the grid's size alone: instant at any size
+        prepare_task(study)            # the models are checked too
+        states = ("" if cfg is None else
+                  f" x {len(cfg.classes)} classes x {len(cfg.labels)} damage states")
+        print(f"study {study.name!r}: {study.grid_text()}{states} -> {out}")
         return 0
-    client = None
-    executor = None
-    max_in_flight = None
-    if args.scheduler:
-        client = connect_scheduler(args.scheduler, args.timeout)
-        executor = client.get_executor(pure=False)   # every task is distinct; skip hashing
-        nthreads = sum(client.nthreads().values())
-        if nthreads == 0:
-            print(f"vbi study: the Dask cluster at {args.scheduler} has no workers yet; "
-                  "tasks wait until workers join", file=sys.stderr)
-        max_in_flight = 2 * max(nthreads, 1)
-    try:
-        with _interrupt_handlers():
-            res = run_study(study, out, executor=executor, workers=args.workers,
-                            force=args.force, progress=args.progress,
-                            max_in_flight=max_in_flight, figures=args.figures,
-                            overwrite=args.overwrite, failure_stream=sys.stderr,
-                            batch=args.batch or (4 if args.scheduler else None),
-                            keep_other_code=args.keep_other_code)
-    except KeyboardInterrupt:
-        print(f"vbi study: interrupted; finished tasks are saved in {out / 'study.sqlite'}; "
-              "rerun the same command to resume", file=sys.stderr)
+    opts = {"progress": args.progress, "overwrite": args.overwrite,
+            "batch": args.batch or (4 if args.scheduler else None),
+            "keep_other_code": args.keep_other_code}
+    if cfg is not None:
+        return run_benchmark(args, study, cfg, prog="vbi study", **opts)
+    res = run_on_executor(args, study, out, prog="vbi study", saved=out / "study.sqlite",
+                          figures=args.figures, **opts)
+    if res is None:
         return 130
-    finally:
-        if client is not None:
-            client.close()
     n_failed_total = res.n_failed_total
     print(f"{study.name}: {res.n_tasks} tasks ({res.n_skipped} already done, {res.n_ran} run "
           f"now: {res.n_ok} ok, {res.n_failed} failed) in {res.elapsed:.1f} s")
