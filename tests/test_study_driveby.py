@@ -11,38 +11,31 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_driveby import TINY_TOML  # the tiny benchmark of the drive-by tests
 
 from vbi_backends.cli import main
 
-TINY = """
-[study]
-name = "tiny-study-driveby"
-seed = 20261222
-samples = 1
-[grid]
-speeds = [12.0]
-descriptions = ["isotropic"]
-backends = ["modal"]
-[road]
-class = "A"
-[bridge]
-type = "girder_bridge"
-mesh = [10, 8]
-[vehicle]
-type = "h20_44"
-lane_offset = 1.8
-[driveby]
-classes = ["smooth", "A"]
-band = [3.0, 7.0]
-[[driveby.damage]]
-case = "healthy"
-[[driveby.damage]]
-case = "modulus"
-alpha = 0.19
-[driveby.sensor]
-noise_density = 0.001
-sampling_rate = 200.0
-"""
+try:  # Python >= 3.11
+    import tomllib
+except ImportError:  # pragma: no cover - Python 3.10 (the tomli dependency)
+    import tomli as tomllib
+
+
+def _tiny() -> str:
+    """test_driveby's tiny benchmark cut to 1 task, a smooth reference class, a uniform
+    modulus loss (closed-form frequency ratio) and a sensor table."""
+    text = TINY_TOML
+    for old, new in (("samples = 2", "samples = 1"),
+                     ('descriptions = ["identical", "isotropic"]', 'descriptions = ["isotropic"]'),
+                     ('classes = ["A", "B"]', 'classes = ["smooth", "A"]'),
+                     ('case = "girder"\nalpha = 0.3\nindex = 2',
+                      'case = "modulus"\nalpha = 0.19')):
+        assert old in text, old
+        text = text.replace(old, new)
+    return text + "[driveby.sensor]\nnoise_density = 0.001\nsampling_rate = 200.0\n"
+
+
+TINY = _tiny()
 
 OUTPUTS = ("dataset.csv", "dataset.npz", "data_dictionary.md", "report.md",
            "study/metrics.csv")
@@ -128,7 +121,5 @@ def test_load_study_points_a_driveby_file_to_its_loader(tmp_path):
     f.write_text(TINY)
     with pytest.raises(StudyError, match=r"\[driveby\] table .*driveby_study"):
         load_study(f)
-    import tomllib
-
     study, cfg = driveby_study(tomllib.loads(TINY), source=str(f))
     assert study.task["function"] == TASK_FUNCTION and cfg.classes == ("smooth", "A")
