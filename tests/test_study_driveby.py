@@ -123,3 +123,28 @@ def test_load_study_points_a_driveby_file_to_its_loader(tmp_path):
         load_study(f)
     study, cfg = driveby_study(tomllib.loads(TINY), source=str(f))
     assert study.task["function"] == TASK_FUNCTION and cfg.classes == ("smooth", "A")
+
+
+def test_study_driveby_passes_the_runner_options(tmp_path, monkeypatch, capsys):
+    # the options of vbi study that say how the tasks run reach run_study; the benchmark's
+    # store is out/study; an interruption exits 130 naming it and writes no dataset
+    import vbi_backends.study as study_pkg
+
+    seen = {}
+
+    def fake_run_study(study, out, **kw):
+        seen.update(kw, out=out)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(study_pkg, "run_study", fake_run_study)
+    f = tmp_path / "tiny.toml"
+    f.write_text(TINY)
+    out = tmp_path / "out"
+    assert main(["study", str(f), "-o", str(out), "--batch", "3", "--no-progress",
+                 "--keep-other-code", "--overwrite", "--workers", "1"]) == 130
+    assert seen["out"] == out / "study" and seen["batch"] == 3 and seen["workers"] == 1
+    assert seen["progress"] is False and seen["keep_other_code"] and seen["overwrite"]
+    assert seen["figures"] is False                # the score card draws its own figure
+    err = capsys.readouterr().err
+    assert err.startswith("vbi study: interrupted") and str(out / "study") in err
+    assert not (out / "dataset.npz").exists()

@@ -23,7 +23,8 @@ search band; docs/driveby.md). It runs through the study runner (resumable: reru
 same command; the same results whatever the number of workers) into <output>/study/,
 then writes <output>/dataset.csv + dataset.npz (one row per crossing, labelled),
 data_dictionary.md and the score card report.md with figures/. Without a file it runs
-the shipped template (48 crossings, well under a minute on 2 cores).
+the shipped template (48 crossings, well under a minute on 2 cores). `vbi study FILE`
+runs the same file the same way.
 
 examples:
   vbi driveby --template > driveby.toml         # a commented benchmark file to edit
