@@ -75,6 +75,11 @@ def test_study_driveby_dry_run_prints_the_grid(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "3 samples" in text and "2 classes x 2 damage states" in text
     assert not out.exists()
+    from vbi_backends.commands.driveby import template_path
+
+    assert main(["study", str(template_path()), "-o", str(out), "--dry-run"]) == 0
+    assert "12 tasks x 2 classes x 2 damage states" in capsys.readouterr().out
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("edit, key", [
