@@ -116,6 +116,10 @@ def test_damage_entries_checked_before_any_task():
         parse_config({"damage": [{"case": "healthy"}, {"case": "crack"}]})
     with pytest.raises(ValueError, match=r"unknown key\(s\) \['alpha'\] of case 'healthy'"):
         parse_config({"damage": [{"case": "healthy", "alpha": 0.1}]})
+    with pytest.raises(ValueError, match=r"\[driveby\] must be a table; got 3"):
+        parse_config(3)
+    with pytest.raises(ValueError, match="array of tables"):
+        parse_config({"damage": {"case": "healthy"}})
 
 
 def test_load_study_points_a_driveby_file_to_its_loader(tmp_path):

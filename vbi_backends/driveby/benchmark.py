@@ -134,6 +134,8 @@ def parse_config(table: Mapping[str, Any] | None) -> DrivebyConfig:
     ValueError
         Unknown keys, no healthy state first, duplicate labels, a bad band or class.
     """
+    if table is not None and not isinstance(table, Mapping):
+        raise ValueError(f"[driveby] must be a table; got {table!r}")
     t = dict(table or {})
     extra = sorted(set(t) - set(_KEYS))
     if extra:
@@ -143,7 +145,11 @@ def parse_config(table: Mapping[str, Any] | None) -> DrivebyConfig:
         if c != SMOOTH and (c not in "ABCDEFGH" or len(c) != 1):
             raise ValueError(f"[driveby] classes: {c!r} is not an ISO 8608 class A-H or "
                              f"{SMOOTH!r}")
-    dmg = [dict(d) for d in t.get("damage", ({"case": "healthy"},))]
+    dmg = t.get("damage", ({"case": "healthy"},))
+    if not isinstance(dmg, (list, tuple)) or not all(isinstance(d, Mapping) for d in dmg):
+        raise ValueError(f"[driveby] damage must be an array of tables ([[driveby.damage]]); "
+                         f"got {dmg!r}")
+    dmg = [dict(d) for d in dmg]
     for d in dmg:
         _check_damage_keys(d)
     if not dmg or dmg[0].get("case") != "healthy":
