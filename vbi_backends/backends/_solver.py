@@ -1,84 +1,21 @@
 """The shared coupled vehicle-bridge time integrator (any Bridge, any Vehicle).
 
-Used by the ``planar`` and ``vertical`` backends (beams) and reusable by 3D
-deck backends: call :func:`solve_coupled` with the scenario and the vehicles
-(one per pass, already reduced as the backend wants).
+Used by every backend (``planar``, ``vertical``, ``modal`` and ``coupled-fem``): call
+:func:`solve_coupled` (or :func:`solve_coupled_batch` for crossings that differ only in
+their road) with the scenario and the vehicles, already reduced as the backend wants.
+The deck ``Mb u'' + Cb u' + Kb u = -sum_w N_w^T P_w`` and the vehicles are integrated
+together by Newmark or HHT-alpha; the bridge effective matrix is factorised once
+(:mod:`~vbi_backends.backends.factors`), the wheels couple through a low-rank Schur
+complement from the influence columns of the DOFs they touch, contact is unilateral (an
+active set per step), and the time loop is compiled with numba
+(:mod:`~vbi_backends.backends._solver_kernel`, first compile:
+:mod:`~vbi_backends.backends._compile`). Options: ``alpha``, ``contact_stiffness``
+(penalty in series with the tyre), ``store_dofs``, ``influence_cache``, ``solver``;
+known deck loads (``scenario.deck_loads``) and the static correction of a reduced
+bridge are supported.
 
-Equations (bridge DOFs ``u``, vehicle DOFs ``q``, contact forces ``P``)
-------------------------------------------------------------------------
-::
-
-    Mb u'' + Cb u' + Kb u = - sum_w N_w(t)^T P_w                (deck, P pushes down)
-    Mv q'' + Cv q' + Kv q =   sum_w W_w^T (P_w - P0_w) + F(t)   (vehicles)
-    P_w = max(0, P0_w + kt_w d_w + ct_w d_w'),  d_w = r_w + N_w u - W_w q
-
-``N_w(t)`` is the deck interpolation row at wheel ``w``'s position (zero off
-the deck: on the approach the road is rigid), ``r_w`` the road (+ bumps)
-under the wheel (:meth:`Scenario.wheel_road`: under its tyre patch, averaged
-over the positions a lumped wheel replaces), ``P0`` the static wheel loads, ``F(t)`` the
-external vehicle loads (:meth:`Scenario.vehicle_loads`: the inertial pitch moments of a
-variable-speed pass; zero at constant speed). Moving forces (vehicles
-without DOFs) apply ``P = P0``. In the tyre rate ``d'`` the convective term
-``v (dN/dx) u`` (deck slope times speed) is neglected; it only multiplies the
-tyre damping ``ct``.
-
-Time integration
-----------------
-Newmark average acceleration (``beta = 1/4, gamma = 1/2``), or HHT-alpha
-(``alpha`` in ``[-1/3, 0]``, ``beta = (1 - alpha)^2 / 4``,
-``gamma = 1/2 - alpha``) for numerical damping of high modes, applied to the
-whole coupled system (the tyre forces are internal forces of the coupled
-system and get the same ``(1 + alpha)/-alpha`` weighting).
-
-The bridge effective matrix ``Kb* = Mb/(beta dt^2) + (1+alpha) gamma/(beta dt) Cb
-+ (1+alpha) Kb`` is constant: it is factorised ONCE
-(:mod:`~vbi_backends.backends.factors`: a banded Cholesky after a reverse
-Cuthill-McKee renumbering, back-substituted inside the numba loop, or for large decks
-a fill-reducing sparse factor, SuperLU or PARDISO, solved from a Python loop around
-the same numba stages; option ``solver``). The wheels couple through a low-rank
-Schur complement: per step, one back-substitution for the load vector without the
-contact forces (``uh``); the contact compliance ``A_wj = N_w Kb*^-1 N_j^T`` from
-the influence columns ``Kb*^-1 e_k`` of the DOFs the wheel rows touch (each solved
-once per touched DOF, in blocks of right-hand sides that read the factor once: for the
-whole run at once when they fit (option ``influence_cache``), else lazily in blocks of
-steps as the wheels reach the DOFs, keeping a column until its last touch); the
-contact forces then solve a small ``n_contact x n_contact`` system, and the deck state
-is ``u = uh - (1 + alpha) sum_w P_w Kb*^-1 N_w^T`` from the same columns
-(``nnz(N_w) * n`` per wheel: far less than a second back-substitution, ``4 n bw``).
-Per step that is one back-substitution, whatever the number of wheels. While the
-bridge is exactly at rest (``u = v = a = 0``) and no wheel or deck load is on the deck
-at steps n and n+1 (a rigid-road run-in), the bridge work of the step is skipped: it
-would reproduce zeros bit for bit. Unilateral contact by an active set iterated to
-consistency within the step (a wheel whose force would be tensile lifts off; a lifted
-wheel whose tyre would push lands). The time loop is compiled with numba.
-
-Optional ``contact_stiffness`` ``kc`` (N/m): a penalty contact spring in series
-with each tyre (the seed's penalty contact); the series spring is
-``kt kc / (kt + kc)`` and the tyre damping is scaled by ``(kc / (kt + kc))^2``
-(the exact low-frequency limit of a dashpot in series with a stiff spring).
-
-Known deck loads: a scenario with a method ``deck_loads(t)`` returning ``None`` or a
-``scipy.sparse`` matrix ``(nt, n_bridge_dofs)`` (N, positive in the DOF direction)
-adds them to the deck equation with the HHT weighting of every external load,
-``(1 + alpha) F[n+1] - alpha F[n]``, and to the quasi-static reference.
-
-Quasi-static reference (for the DAF): influence vectors ``g = Kb^-1 N_out^T``
-(one solve per output), then ``static(t) = - sum_w N_w(t) g P0_w`` (``+ g^T F(t)`` with
-deck loads; the static correction of a reduced bridge does not cover deck loads).
-
-Static correction of a reduced bridge
--------------------------------------
-A reduced bridge (the ``modal`` backend's
-:class:`~vbi_backends.backends.modal.ModalBridge`) with a true attribute
-``static_correction`` supplies ``static_correction_terms(x, y, on_deck, ox, oy, mx)``:
-per step the residual flexibility ``R`` between the wheels (``N_w R N_j^T``,
-``(nt, nw, nw)``) and between the outputs and the wheels (``(nt, n_out, nw)``,
-``(nt, n_mom, nw)``). The deck deflection under wheel ``w`` then gains the
-static term ``- sum_j N_w R N_j^T P_j``: it acts through the tyre spring (added
-to the contact Schur complement as ``kt_w / ke_w R_wj / (1 + alpha)``, with
-``ke = kt + ct gamma / (beta dt)``; its rate in the tyre damping is neglected),
-known moving forces enter the gaps of the other wheels, and the recorded
-outputs and their quasi-static references gain ``- sum_w N_out R N_w^T P_w``.
+The equations, the integrator, the penalty contact, the deck loads, the quasi-static
+reference and the static correction: ``docs/backends.md``.
 """
 
 from __future__ import annotations
@@ -93,8 +30,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from roadsurf.checks import check_hht_alpha
+
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
+from ._compile import prepare_run
 from .base import SimulationOutput
 from .factors import Factor, band_cholesky, check_solver, factor_estimate, factorise
 
@@ -128,12 +68,6 @@ def _kernel():
     from . import _solver_kernel
 
     return _solver_kernel
-
-
-def _csr(a: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    a = sp.csr_matrix(a)
-    return (a.indptr.astype(np.int64), a.indices.astype(np.int64),
-            a.data.astype(np.float64))
 
 
 def _block_diag(mats: Sequence[np.ndarray], n: int) -> np.ndarray:
@@ -443,6 +377,8 @@ def _time_loop(kern: Any, fac: Factor, dk: Any, rows: Any, veh: Any, prm: Any, s
         Z, zmap = infl.block(infl.touched(n0 + 1, n1), n1)
         ki = kern.Influence(Z, zmap, rc)
         if fac.kind == "band":
+            if n0 == 0:
+                prepare_run(kern, dk, rows, veh, prm, st, ki, out)
             quiet += int(kern.run(dk, rows, veh, prm, st, ki, out, n0, n1))
         else:
             quiet += _run_steps(kern, fac, dk, rows, veh, prm, st, ki, out, n0, n1)
@@ -471,8 +407,7 @@ def _quasi_static(br: Any, rows: _DeckRows, P0: np.ndarray, nt: int,
 
 def _check_options(alpha: float, contact_stiffness: float | None, store_dofs: Any,
                    influence_cache: Any, solver: Any) -> None:
-    if not -1.0 / 3.0 - 1e-12 <= alpha <= 0.0:
-        raise ValueError(f"alpha (HHT) must be in [-1/3, 0]; got {alpha!r}")
+    check_hht_alpha("alpha (HHT)", alpha)
     if contact_stiffness is not None and not (contact_stiffness > 0):
         raise ValueError(f"contact_stiffness must be > 0 (N/m) or None; got "
                          f"{contact_stiffness!r}")
@@ -674,12 +609,10 @@ def _kernel_inputs(kern: Any, br: Any, whs: list[_Wheels], rows: _DeckRows,
     nt = whs[0].road.shape[0]
     wh = whs[0]
     vkinv, H = _vehicle_operators(wh, o["beta"], o["gamma"], o["alpha"], o["dt"])
-    Dl = fac.permute_columns(loads) if loads is not None else sp.csr_matrix((nt, br.n_dof))
-    krows = kern.Rows(*_csr(fac.permute_columns(rows.N)),
-                      *_csr(fac.permute_columns(rows.Nout)),
-                      *_csr(fac.permute_columns(rows.Nmom)), *_csr(Dl))
-    dk = kern.Deck(fac.LT, *_csr(fac.permute(br.M)), *_csr(fac.permute(br.C)),
-                   *_csr(fac.permute(br.K)))
+    Dl = loads if loads is not None else sp.csr_matrix((nt, br.n_dof))
+    arrays = fac.kernel_csr((br.M, br.C, br.K), (rows.N, rows.Nout, rows.Nmom, Dl))
+    dk = kern.Deck(fac.LT, *arrays[:9])
+    krows = kern.Rows(*arrays[9:])
     veh = kern.Vehicles(wh.VM, wh.VC, wh.VK, vkinv, np.ascontiguousarray(wh.W), H, wh.kt,
                         wh.ct, wh.P0, wh.is_force, np.stack([w.road for w in whs]),
                         np.stack([w.road_rate for w in whs]), wh.FV)
