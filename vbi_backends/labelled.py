@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["GRID_DIMS", "metrics_table", "require", "result_dataset", "result_fields"]
+__all__ = ["GRID_DIMS", "field_labels", "metrics_table", "require", "result_dataset",
+           "result_fields"]
 
 #: Study grid columns used as dimensions of a labelled metrics table, in this order.
 GRID_DIMS: tuple[str, ...] = ("sample", "speed", "description", "backend", "vehicle",
@@ -58,6 +59,12 @@ _VARS: dict[str, tuple[tuple[str, ...], str]] = {
     "tyre_wheel": (("tyre",), "1"),
     "tyre_share": (("tyre",), "1"),
 }
+
+
+def field_labels(name: str) -> tuple[tuple[str, ...], str] | None:
+    """The dimensions and SI units of the Result field ``name``
+    (e.g. ``(("time", "wheel"), "N")`` for ``contact_force``), or None for other names."""
+    return _VARS.get(name)
 
 
 def require(what: str = "labelled results") -> Any:

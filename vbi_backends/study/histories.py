@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from ..labelled import GRID_DIMS, require
+from ..labelled import GRID_DIMS, field_labels, require
 from .definition import Study
 
-__all__ = ["histories_dataset", "write_histories"]
+__all__ = ["ZARR_COMPRESSOR", "histories_dataset", "write_histories", "zarr_encoding"]
 
 
 def histories_dataset(study: Study, folder: str | os.PathLike[str]) -> Any:
@@ -38,68 +38,112 @@ def histories_dataset(study: Study, folder: str | os.PathLike[str]) -> Any:
         No store in ``folder``, or no task with stored histories.
     """
     xr = require("study histories")
-    folder = Path(folder)
-    db = folder / "study.sqlite"
-    if not db.is_file():
-        raise ValueError(f"{folder}: no study store (study.sqlite); run the study first")
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
-    try:
-        files = dict(con.execute("SELECT key, history FROM tasks WHERE history IS NOT NULL"))
-    finally:
-        con.close()
+    files = _history_files(Path(folder))
     tasks = [t for t in study.tasks() if t.key in files]
     if not tasks:
         raise ValueError(f"{folder}: no stored time histories (set [outputs] "
                          "time_histories = true)")
     dims = [d for d in GRID_DIMS if any(getattr(t, d, None) is not None for t in tasks)]
     coords = {d: list(dict.fromkeys(getattr(t, d) for t in tasks)) for d in dims}
+    shape = tuple(len(coords[d]) for d in dims)
     data: dict[str, list[tuple[tuple[int, ...], np.ndarray]]] = {}
+    tails: dict[str, tuple[str, ...]] = {}
+    steps = np.zeros(shape, dtype=np.int64)
     for t in tasks:
         at = tuple(coords[d].index(getattr(t, d)) for d in dims)
-        with np.load(folder / files[t.key], allow_pickle=False) as z:
+        with np.load(Path(folder) / files[t.key], allow_pickle=False) as z:
             nt = z["t"].shape[0] if "t" in z.files else None
             for name in z.files:
-                a = np.asarray(z[name], dtype=float)
-                key = name if nt is None or a.shape[:1] == (nt,) else (name,)
-                data.setdefault(key, []).append((at, a))
-    shape = tuple(len(coords[d]) for d in dims)
-    out = {}
-    steps = np.zeros(shape, dtype=np.int64)
-    for name, items in data.items():
-        n = max(a.shape[0] for _, a in items)
-        if isinstance(name, tuple):                 # per-task data, e.g. output_x
-            arr = np.full((*shape, n), np.nan)
-            for at, a in items:
-                arr[at][:a.shape[0]] = a.ravel()[:n]
-            out[name[0]] = ((*dims, f"{name[0]}_index"), arr)
-            continue
-        if name.startswith("element_force@"):      # every component: (..., step, k)
-            k = items[0][1].shape[1]
-            arr = np.full((*shape, n, k), np.nan)
-            for at, a in items:
-                arr[at][:a.shape[0]] = a
-            out[name] = ((*dims, "step", f"component_{k}"), arr)
-            continue
-        arr = np.full((*shape, n), np.nan)
-        for at, a in items:
-            arr[at][:a.shape[0]] = a.ravel()[:n] if a.ndim == 1 else a[:, 0]
-            steps[at] = max(steps[at], a.shape[0])
-        out[name] = ((*dims, "step"), arr)
-    out["n_steps"] = (tuple(dims), steps)
+                a, tail = _layout(name, np.asarray(z[name], dtype=float), nt)
+                tails.setdefault(name, tail)
+                data.setdefault(name, []).append((at, a))
+                if tail[0] == "step":
+                    steps[at] = max(steps[at], a.shape[0])
+    out = {name: _padded(name, (*dims, *tails[name]), shape, items)
+           for name, items in data.items()}
+    out["n_steps"] = xr.Variable(tuple(dims), steps, {"units": "1"})
     return xr.Dataset(out, coords={d: np.asarray(v) for d, v in coords.items()},
                       attrs={"study": study.name})
+
+
+def _history_files(folder: Path) -> dict[str, str]:
+    """``{task key: NPZ file relative to folder}`` of the tasks with stored histories."""
+    db = folder / "study.sqlite"
+    if not db.is_file():
+        raise ValueError(f"{folder}: no study store (study.sqlite); run the study first")
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+    try:
+        return dict(con.execute("SELECT key, history FROM tasks WHERE history IS NOT NULL"))
+    finally:
+        con.close()
+
+
+def _layout(name: str, a: np.ndarray, nt: int | None) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The array ``a`` of one task and the names of its dimensions after the grid ones:
+    ``("<name>_index",)`` for per-task data (first axis not ``nt`` long), ``("step",)``
+    for a 1D history, ``("step", <column>)`` for a 2D one (columns: ``component_<k>`` of
+    element forces, the Result's second dimension, e.g. ``wheel`` or ``point``, or
+    ``<name>_column``; trailing axes are flattened into it)."""
+    if nt is None or a.shape[:1] != (nt,):
+        return a.ravel(), (f"{name}_index",)
+    if a.ndim == 1:
+        return a, ("step",)
+    a = a.reshape(nt, -1)
+    if name.startswith("element_force@"):
+        return a, ("step", f"component_{a.shape[1]}")
+    labels = field_labels(name)
+    col = labels[0][-1] if labels and len(labels[0]) == 2 else f"{name}_column"
+    return a, ("step", col if col not in GRID_DIMS else f"{name}_column")
+
+
+def _padded(name: str, dims: tuple[str, ...], shape: tuple[int, ...],
+            items: list[tuple[tuple[int, ...], np.ndarray]]) -> Any:
+    """One variable over the grid: each task's array at its grid index, NaN-padded to the
+    largest one along each of its own axes."""
+    xr = require("study histories")
+    tail = tuple(max(a.shape[i] for _, a in items) for i in range(items[0][1].ndim))
+    arr = np.full((*shape, *tail), np.nan)
+    for at, a in items:
+        arr[at][tuple(slice(0, n) for n in a.shape)] = a
+    labels = field_labels(name)
+    units = "s" if name == "t" else labels[1] if labels else None
+    return xr.Variable(dims, arr, {"units": units} if units else {})
 
 
 def write_histories(study: Study, folder: str | os.PathLike[str],
                     path: str | os.PathLike[str]) -> Path:
     """Write :func:`histories_dataset` to ``path`` (``.zarr``: a zarr store; ``.nc``:
-    netCDF); returns the path. Open it with ``xr.open_zarr(path)``."""
-    ds = histories_dataset(study, folder)
+    netCDF) and return the path; an existing store at ``path`` is replaced. Open it with
+    ``xr.open_zarr(path)`` (or ``xr.open_dataset``).
+
+    Zarr variables are compressed with Blosc/zstd level 5 and byte shuffle
+    (:data:`ZARR_COMPRESSOR`); string coordinates are stored as variable-length strings.
+    """
     p = Path(path)
-    if p.suffix == ".zarr":
-        ds.to_zarr(p, mode="w")
-    elif p.suffix == ".nc":
-        ds.to_netcdf(p)
-    else:
+    if p.suffix not in (".zarr", ".nc"):
         raise ValueError(f"path must end in .zarr or .nc; got {os.fspath(path)!r}")
+    ds = histories_dataset(study, folder)
+    if p.suffix == ".zarr":
+        for name in ds.coords:
+            if ds[name].dtype.kind == "U":
+                ds[name] = ds[name].astype(object)
+        ds.to_zarr(p, mode="w", encoding={v: zarr_encoding() for v in ds.data_vars})
+    else:
+        ds.to_netcdf(p)
     return p
+
+
+#: Blosc settings of the zarr store: zstd, level 5, byte shuffle (see docs/imports.md).
+ZARR_COMPRESSOR: dict[str, Any] = {"cname": "zstd", "clevel": 5, "shuffle": "shuffle"}
+
+
+def zarr_encoding() -> dict[str, Any]:
+    """The ``encoding`` of one variable for ``Dataset.to_zarr`` with
+    :data:`ZARR_COMPRESSOR`, for the installed zarr (2: ``compressor``; 3: ``compressors``)."""
+    import zarr
+
+    if int(zarr.__version__.split(".")[0]) >= 3:
+        return {"compressors": [zarr.codecs.BloscCodec(**ZARR_COMPRESSOR)]}
+    from numcodecs import Blosc
+
+    return {"compressor": Blosc(cname="zstd", clevel=5, shuffle=Blosc.SHUFFLE)}
