@@ -4,12 +4,13 @@
 ``[outputs] time_histories = true``) into one ``xarray.Dataset`` over the grid dimensions
 present in the tasks (``sample, speed, description, backend, vehicle, lane, tyre``) and a
 ``step`` dimension (histories of different lengths, e.g. at different speeds, are padded
-with NaN; ``n_steps`` holds each task's length); per-task arrays that are not histories
-(``output_x``, ``moment_x``: not one value per time step) get a ``<name>_index`` dimension
-instead of ``step``. A 2D history keeps its first column
-(the first wheel or point), except the element forces of ``[outputs] elements``
-(``element_force@<tag>``), which keep every component along a ``component_<k>``
-dimension (``k`` components, e.g. 12 for a beam's ``localForce``). :func:`write_histories`
+with NaN; ``n_steps`` holds each task's length). A 2D history keeps every column along the
+Result's second dimension (``wheel``, ``point``, ``vehicle_dof``, ``section``; see
+:func:`vbi_backends.labelled.field_labels`), the element forces of ``[outputs] elements``
+(``element_force@<tag>``) along ``component_<k>`` (``k`` components, e.g. 12 for a beam's
+``localForce``); per-task arrays that are not histories (``output_x``, ``moment_x``: not
+one value per time step) get a ``<name>_index`` dimension. Values are float64 with the
+Result's SI units in ``attrs["units"]``. :func:`write_histories`
 writes it, from the calling (parent) process only: workers never touch it, and its content
 depends only on the store, so it is the same whatever the number of workers or the executor.
 """
