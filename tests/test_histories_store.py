@@ -130,3 +130,35 @@ def _history_of(folder, key: str) -> str:
 def test_bad_store_path_is_refused_before_reading(tmp_path):
     with pytest.raises(ValueError, match=r"path must end in \.zarr or \.nc; got '.*h\.csv'"):
         write_histories(Study.from_dict(copy.deepcopy(SPEC)), tmp_path, tmp_path / "h.csv")
+
+
+TASKS = '''
+import numpy as np
+from vbi_backends.study.tasks import synthetic_task
+
+
+def columns_task(study, task):
+    m = 2 if task.speed == 10.0 else 3
+    t = np.arange(50) * 0.01
+    return synthetic_task(study, task), {
+        "t": t, "w": np.outer(t, np.arange(1.0, m + 1)),
+        "displacement": np.ones((50, 3)), "static_displacement": np.ones((50, 2))}
+'''
+
+
+def test_columns_are_padded_and_conflicting_column_dims_kept_apart(tmp_path, monkeypatch):
+    (tmp_path / "hstore_tasks.py").write_text(TASKS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), *sys.path]))
+    d = copy.deepcopy(SPEC)
+    d["task"] = {"function": "hstore_tasks:columns_task"}
+    study = Study.from_dict(d)
+    run_study(study, tmp_path / "out", workers=1, progress=False, figures=False)
+    ds = histories_dataset(study, tmp_path / "out")
+    assert ds["w"].dims[-2:] == ("step", "w_column") and ds.sizes["w_column"] == 3
+    w10 = ds["w"].sel(speed=10.0).values
+    assert np.all(np.isnan(w10[..., 2])) and np.all(np.isfinite(w10[..., :2]))
+    t = ds["t"].sel(speed=25.0).values[..., None]
+    np.testing.assert_array_equal(ds["w"].sel(speed=25.0).values, t * [1.0, 2.0, 3.0])
+    assert ds["displacement"].dims[-1] == "point" and ds.sizes["point"] == 3
+    assert ds["static_displacement"].dims[-1] == "static_displacement_column"

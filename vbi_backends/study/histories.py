@@ -62,9 +62,24 @@ def histories_dataset(study: Study, folder: str | os.PathLike[str]) -> Any:
                     steps[at] = max(steps[at], a.shape[0])
     out = {name: _padded(name, (*dims, *tails[name]), shape, items)
            for name, items in data.items()}
+    _separate_conflicting_columns(out)
     out["n_steps"] = xr.Variable(tuple(dims), steps, {"units": "1"})
     return xr.Dataset(out, coords={d: np.asarray(v) for d, v in coords.items()},
                       attrs={"study": study.name})
+
+
+def _separate_conflicting_columns(variables: dict[str, Any]) -> None:
+    """Rename, in place, the column dimension of a variable to ``<name>_column`` when an
+    earlier variable has that dimension with another length (e.g. ``point`` of two
+    histories recorded at different points)."""
+    sizes: dict[str, int] = {}
+    for name, var in variables.items():
+        dim, n = var.dims[-1], var.shape[-1]
+        if var.dims[-2:-1] != ("step",) or dim.startswith(("component_", f"{name}_")):
+            continue
+        if sizes.setdefault(dim, n) != n:
+            variables[name] = type(var)((*var.dims[:-1], f"{name}_column"), var.data,
+                                        var.attrs)
 
 
 def _history_files(folder: Path) -> dict[str, str]:
