@@ -38,48 +38,86 @@ def histories_dataset(study: Study, folder: str | os.PathLike[str]) -> Any:
     ValueError
         No store in ``folder``, or no task with stored histories.
     """
-    xr = require("study histories")
-    files = _history_files(Path(folder))
-    tasks = [t for t in study.tasks() if t.key in files]
-    if not tasks:
-        raise ValueError(f"{folder}: no stored time histories (set [outputs] "
-                         "time_histories = true)")
-    dims = [d for d in GRID_DIMS if any(getattr(t, d, None) is not None for t in tasks)]
-    coords = {d: list(dict.fromkeys(getattr(t, d) for t in tasks)) for d in dims}
-    shape = tuple(len(coords[d]) for d in dims)
-    data: dict[str, list[tuple[tuple[int, ...], np.ndarray]]] = {}
-    tails: dict[str, tuple[str, ...]] = {}
-    steps = np.zeros(shape, dtype=np.int64)
-    for t in tasks:
-        at = tuple(coords[d].index(getattr(t, d)) for d in dims)
-        with np.load(Path(folder) / files[t.key], allow_pickle=False) as z:
-            nt = z["t"].shape[0] if "t" in z.files else None
-            for name in z.files:
-                a, tail = _layout(name, np.asarray(z[name], dtype=float), nt)
+    grid = _Grid(study, Path(folder))
+    return grid.dataset(grid.tasks)
+
+
+class _Grid:
+    """The tasks of ``study`` with stored histories, their grid coordinates and the
+    layout of every variable (read once through all NPZ files: no array is kept)."""
+
+    def __init__(self, study: Study, folder: Path) -> None:
+        self.study, self.folder = study, folder
+        self.files = _history_files(folder)
+        self.tasks = [t for t in study.tasks() if t.key in self.files]
+        if not self.tasks:
+            raise ValueError(f"{folder}: no stored time histories (set [outputs] "
+                             "time_histories = true)")
+        self.dims = [d for d in GRID_DIMS
+                     if any(getattr(t, d, None) is not None for t in self.tasks)]
+        self.coords = {d: list(dict.fromkeys(getattr(t, d) for t in self.tasks))
+                       for d in self.dims}
+        sizes: dict[str, list[int]] = {}
+        tails: dict[str, tuple[str, ...]] = {}
+        for t in self.tasks:
+            for name, a, tail in self._arrays(t):
                 tails.setdefault(name, tail)
-                data.setdefault(name, []).append((at, a))
+                old = sizes.setdefault(name, list(a.shape))
+                sizes[name] = [max(m, n) for m, n in zip(old, a.shape)]
+        self.layout = _separate_conflicting_columns(
+            {name: (tails[name], tuple(sizes[name])) for name in tails})
+
+    def _arrays(self, task: Any) -> list[tuple[str, np.ndarray, tuple[str, ...]]]:
+        """``(name, array, dimensions after the grid ones)`` of one task's NPZ file."""
+        with np.load(self.folder / self.files[task.key], allow_pickle=False) as z:
+            nt = z["t"].shape[0] if "t" in z.files else None
+            return [(name, *_layout(name, np.asarray(z[name], dtype=float), nt))
+                    for name in z.files]
+
+    def dataset(self, tasks: list[Any]) -> Any:
+        """The dataset of ``tasks`` (all of them, or those of some samples): grid
+        coordinates of ``tasks`` along ``sample``, of all the tasks along the others."""
+        xr = require("study histories")
+        coords = {**self.coords, "sample": list(dict.fromkeys(t.sample for t in tasks))}
+        shape = tuple(len(coords[d]) for d in self.dims)
+        out = {name: np.full((*shape, *n), np.nan) for name, (_, n) in self.layout.items()}
+        steps = np.zeros(shape, dtype=np.int64)
+        for t in tasks:
+            at = tuple(coords[d].index(getattr(t, d)) for d in self.dims)
+            for name, a, tail in self._arrays(t):
+                out[name][at][tuple(slice(0, n) for n in a.shape)] = a
                 if tail[0] == "step":
                     steps[at] = max(steps[at], a.shape[0])
-    out = {name: _padded(name, (*dims, *tails[name]), shape, items)
-           for name, items in data.items()}
-    _separate_conflicting_columns(out)
-    out["n_steps"] = xr.Variable(tuple(dims), steps, {"units": "1"})
-    return xr.Dataset(out, coords={d: np.asarray(v) for d, v in coords.items()},
-                      attrs={"study": study.name})
+        variables = {name: xr.Variable((*self.dims, *self.layout[name][0]), arr,
+                                       _units(name)) for name, arr in out.items()}
+        variables["n_steps"] = xr.Variable(tuple(self.dims), steps, {"units": "1"})
+        return xr.Dataset(variables, attrs={"study": self.study.name},
+                          coords={d: np.asarray(coords[d]) for d in self.dims})
 
 
-def _separate_conflicting_columns(variables: dict[str, Any]) -> None:
-    """Rename, in place, the column dimension of a variable to ``<name>_column`` when an
-    earlier variable has that dimension with another length (e.g. ``point`` of two
-    histories recorded at different points)."""
-    sizes: dict[str, int] = {}
-    for name, var in variables.items():
-        dim, n = var.dims[-1], var.shape[-1]
-        if var.dims[-2:-1] != ("step",) or dim.startswith(("component_", f"{name}_")):
-            continue
-        if sizes.setdefault(dim, n) != n:
-            variables[name] = type(var)((*var.dims[:-1], f"{name}_column"), var.data,
-                                        var.attrs)
+def _units(name: str) -> dict[str, str]:
+    """``{"units": ...}`` of a history variable (the Result's SI units; ``t``: s), or {}."""
+    labels = field_labels(name)
+    units = "s" if name == "t" else labels[1] if labels else None
+    return {"units": units} if units else {}
+
+
+_Layout = dict[str, tuple[tuple[str, ...], tuple[int, ...]]]
+
+
+def _separate_conflicting_columns(layout: _Layout) -> _Layout:
+    """``layout`` (name -> (dimensions, sizes) after the grid ones) with the column
+    dimension of a variable renamed to ``<name>_column`` when an earlier variable has that
+    dimension with another length (e.g. ``point`` of histories at other points)."""
+    seen: dict[str, int] = {}
+    out = {}
+    for name, (dims, sizes) in layout.items():
+        dim, n = dims[-1], sizes[-1]
+        if (dims[-2:-1] == ("step",) and not dim.startswith(("component_", f"{name}_"))
+                and seen.setdefault(dim, n) != n):
+            dims = (*dims[:-1], f"{name}_column")
+        out[name] = (dims, sizes)
+    return out
 
 
 def _history_files(folder: Path) -> dict[str, str]:
@@ -110,20 +148,6 @@ def _layout(name: str, a: np.ndarray, nt: int | None) -> tuple[np.ndarray, tuple
     labels = field_labels(name)
     col = labels[0][-1] if labels and len(labels[0]) == 2 else f"{name}_column"
     return a, ("step", col if col not in GRID_DIMS else f"{name}_column")
-
-
-def _padded(name: str, dims: tuple[str, ...], shape: tuple[int, ...],
-            items: list[tuple[tuple[int, ...], np.ndarray]]) -> Any:
-    """One variable over the grid: each task's array at its grid index, NaN-padded to the
-    largest one along each of its own axes."""
-    xr = require("study histories")
-    tail = tuple(max(a.shape[i] for _, a in items) for i in range(items[0][1].ndim))
-    arr = np.full((*shape, *tail), np.nan)
-    for at, a in items:
-        arr[at][tuple(slice(0, n) for n in a.shape)] = a
-    labels = field_labels(name)
-    units = "s" if name == "t" else labels[1] if labels else None
-    return xr.Variable(dims, arr, {"units": units} if units else {})
 
 
 def write_histories(study: Study, folder: str | os.PathLike[str],
