@@ -95,6 +95,8 @@ def test_killed_and_resumed_study_store_opens_and_equals_an_uninterrupted_one(tm
     assert cell["z"].dims == ("sample", "backend", "vehicle", "tyre", "step")
     assert cell["z"].shape == (3, 1, 1, 1, 50) and np.all(cell["n_steps"].values == 50)
     assert np.all(np.isfinite(cell["z"].values))
+    # written one sample at a time: the same values as the dataset gathered at once
+    xr.testing.assert_equal(xr.open_zarr(resumed).load(), histories_dataset(study, part))
     # same inputs, same seeds: the same store bytes, whichever run was killed
     assert _files(resumed) == _files(fresh)
 

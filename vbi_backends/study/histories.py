@@ -156,20 +156,27 @@ def write_histories(study: Study, folder: str | os.PathLike[str],
     netCDF) and return the path; an existing store at ``path`` is replaced. Open it with
     ``xr.open_zarr(path)`` (or ``xr.open_dataset``).
 
-    Zarr variables are compressed with Blosc/zstd level 5 and byte shuffle
+    A zarr store is written one sample at a time (appended along ``sample``, one chunk
+    per sample), so only one sample's histories are in memory at once; netCDF is written
+    whole. Zarr variables are compressed with Blosc/zstd level 5 and byte shuffle
     (:data:`ZARR_COMPRESSOR`); string coordinates are stored as variable-length strings.
     """
     p = Path(path)
     if p.suffix not in (".zarr", ".nc"):
         raise ValueError(f"path must end in .zarr or .nc; got {os.fspath(path)!r}")
-    ds = histories_dataset(study, folder)
-    if p.suffix == ".zarr":
+    grid = _Grid(study, Path(folder))
+    if p.suffix == ".nc":
+        grid.dataset(grid.tasks).to_netcdf(p)
+        return p
+    for i, sample in enumerate(grid.coords["sample"]):
+        ds = grid.dataset([t for t in grid.tasks if t.sample == sample])
         for name in ds.coords:
             if ds[name].dtype.kind == "U":
                 ds[name] = ds[name].astype(object)
-        ds.to_zarr(p, mode="w", encoding={v: zarr_encoding() for v in ds.data_vars})
-    else:
-        ds.to_netcdf(p)
+        if i == 0:
+            ds.to_zarr(p, mode="w", encoding={v: zarr_encoding() for v in ds.data_vars})
+        else:
+            ds.to_zarr(p, append_dim="sample")
     return p
 
 
