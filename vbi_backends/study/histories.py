@@ -156,8 +156,8 @@ def write_histories(study: Study, folder: str | os.PathLike[str],
     netCDF) and return the path; an existing store at ``path`` is replaced. Open it with
     ``xr.open_zarr(path)`` (or ``xr.open_dataset``).
 
-    A zarr store is written one sample at a time (appended along ``sample``, one chunk
-    per sample), so only one sample's histories are in memory at once; netCDF is written
+    A zarr store is written one sample at a time (appended along ``sample``, at most one
+    sample per chunk), so only one sample's histories are in memory at once; netCDF is written
     whole. Zarr variables are compressed with Blosc/zstd level 5 and byte shuffle
     (:data:`ZARR_COMPRESSOR`); string coordinates are stored as variable-length strings.
     """
