@@ -78,7 +78,11 @@ def _files(store):
 
 
 @pytest.mark.slow
-def test_killed_and_resumed_study_store_opens_and_equals_an_uninterrupted_one(tmp_path):
+def test_killed_and_resumed_study_store_opens_and_equals_an_uninterrupted_one(tmp_path,
+                                                                             monkeypatch):
+    from vbi_backends.study import histories
+
+    monkeypatch.setattr(histories, "SLAB_TASKS", 4)          # one sample (4 tasks) a slab
     study = Study.from_dict(copy.deepcopy(SPEC))
     part = tmp_path / "killed"
     done = _killed_midway(part)

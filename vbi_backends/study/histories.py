@@ -27,7 +27,8 @@ import numpy as np
 from ..labelled import GRID_DIMS, field_labels, require
 from .definition import Study
 
-__all__ = ["ZARR_COMPRESSOR", "histories_dataset", "write_histories", "zarr_encoding"]
+__all__ = ["SLAB_TASKS", "ZARR_COMPRESSOR", "histories_dataset", "write_histories",
+           "zarr_encoding"]
 
 
 def histories_dataset(study: Study, folder: str | os.PathLike[str]) -> Any:
@@ -156,10 +157,10 @@ def write_histories(study: Study, folder: str | os.PathLike[str],
     netCDF) and return the path; an existing store at ``path`` is replaced. Open it with
     ``xr.open_zarr(path)`` (or ``xr.open_dataset``).
 
-    A zarr store is written one sample at a time (appended along ``sample``, at most one
-    sample per chunk), so only one sample's histories are in memory at once; netCDF is written
-    whole. Zarr variables are compressed with Blosc/zstd level 5 and byte shuffle
-    (:data:`ZARR_COMPRESSOR`); string coordinates are stored as variable-length strings.
+    A zarr store is written in slabs of whole samples of about :data:`SLAB_TASKS` tasks
+    (at least one sample), appended along ``sample``, so only one slab's histories are in
+    memory at once; netCDF is written whole. Zarr variables are compressed with
+    Blosc/zstd level 5 and byte shuffle (:data:`ZARR_COMPRESSOR`); string coordinates are stored as variable-length strings.
     """
     p = Path(path)
     if p.suffix not in (".zarr", ".nc"):
@@ -168,8 +169,11 @@ def write_histories(study: Study, folder: str | os.PathLike[str],
     if p.suffix == ".nc":
         grid.dataset(grid.tasks).to_netcdf(p)
         return p
-    for i, sample in enumerate(grid.coords["sample"]):
-        ds = grid.dataset([t for t in grid.tasks if t.sample == sample])
+    samples = grid.coords["sample"]
+    per = max(1, SLAB_TASKS * len(samples) // len(grid.tasks))     # samples per slab
+    for i in range(0, len(samples), per):
+        slab = set(samples[i:i + per])
+        ds = grid.dataset([t for t in grid.tasks if t.sample in slab])
         for name in ds.coords:
             if ds[name].dtype.kind == "U":
                 ds[name] = ds[name].astype(object)
@@ -179,6 +183,9 @@ def write_histories(study: Study, folder: str | os.PathLike[str],
             ds.to_zarr(p, append_dim="sample")
     return p
 
+
+#: Tasks per slab appended to a zarr store by :func:`write_histories` (whole samples).
+SLAB_TASKS = 256
 
 #: Blosc settings of the zarr store: zstd, level 5, byte shuffle (see docs/imports.md).
 ZARR_COMPRESSOR: dict[str, Any] = {"cname": "zstd", "clevel": 5, "shuffle": "shuffle"}
