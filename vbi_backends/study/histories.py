@@ -160,7 +160,8 @@ def write_histories(study: Study, folder: str | os.PathLike[str],
     A zarr store is written in slabs of whole samples of about :data:`SLAB_TASKS` tasks
     (at least one sample), appended along ``sample``, so only one slab's histories are in
     memory at once; netCDF is written whole. Zarr variables are compressed with
-    Blosc/zstd level 5 and byte shuffle (:data:`ZARR_COMPRESSOR`); string coordinates are stored as variable-length strings.
+    Blosc/zstd level 5 and byte shuffle (:data:`ZARR_COMPRESSOR`); string coordinates
+    are stored as variable-length strings.
     """
     p = Path(path)
     if p.suffix not in (".zarr", ".nc"):
