@@ -15,7 +15,7 @@ Measures
    ``run_study`` (local pool, 2 workers) over 1,000 and 4,000 synthetic tasks with and
    without time histories; (peak(4,000) - peak(1,000)) / 3,000 is the memory per task;
 3. the ``tracemalloc`` peak of ``write_histories`` itself (it holds the padded
-   histories of one sample at a time) for the 1,000- and 4,000-task stores.
+   histories of one slab of about 256 tasks) for the 1,000- and 4,000-task stores.
 
 Results go to its own section of ``benchmarks/RESULTS.md`` (replaced on each run).
 """
@@ -123,9 +123,10 @@ def main() -> None:
                     f"{(r4 - r1) / 3000 / 1e3:.2f} | {wcol} |")
     text += ["", "Per task = (peak(4,000) - peak(1,000)) / 3,000: the task list and the keys "
              "of the store, not the histories (each task's NPZ is written and dropped as it "
-             "completes). `write_histories` runs after the study and appends one sample at "
-             "a time: its peak grows with one sample's padded histories (cells x steps x "
-             "columns x 8 bytes) and the coordinates, not with the run.", END]
+             "completes). `write_histories` runs after the study and appends slabs of "
+             "whole samples of about 256 tasks (`SLAB_TASKS`): its peak grows with one "
+             "slab's padded histories (tasks x steps x columns x 8 bytes) and the "
+             "coordinates, not with the run.", END]
     publish(text, BEGIN, END, RESULTS)
 
 
