@@ -12,6 +12,11 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+try:  # Python >= 3.11
+    import tomllib
+except ImportError:  # pragma: no cover - Python 3.10 (the tomli dependency)
+    import tomli as tomllib
+
 NAME = "study"
 HELP = """Run a paired Monte Carlo study: samples x speeds x road descriptions x backends.
 
@@ -20,6 +25,8 @@ same command resumes and computes only the missing (and failed) tasks. Writes
 metrics.csv (one row per task), summary.csv (mean, std, percentiles, paired
 differences against the reference description with confidence intervals) and
 report.md with figures. Without a study file, runs the small built-in demo study.
+A file with a [driveby] table is a drive-by benchmark: it runs exactly as
+`vbi driveby FILE` (store in <output>/study/, dataset and score card in <output>/).
 
 Output files that you edited since the study wrote them (e.g. report.md) are
 kept: the new content goes to report.new.md etc. (--overwrite replaces them).
@@ -162,9 +169,12 @@ def template_path() -> Path:
 
 
 def show_failures(out: Path) -> int:
-    """Print the failed tasks stored in ``out`` with their full tracebacks; exit status."""
-    from vbi_backends.study.store import read_failures
+    """Print the failed tasks stored in ``out`` (or in ``out/study``, the store of a
+    drive-by benchmark) with their full tracebacks; exit status."""
+    from vbi_backends.study.store import STORE_NAME, read_failures
 
+    if not (out / STORE_NAME).exists() and (out / "study" / STORE_NAME).exists():
+        out = out / "study"                  # a drive-by benchmark's folder
     failures = read_failures(out)
     if not failures:
         print(f"no failed task in {out}")
@@ -176,8 +186,123 @@ def show_failures(out: Path) -> int:
     return 0
 
 
+def run_on_executor(args: argparse.Namespace, study: Any, store: Path, *, prog: str,
+                    saved: Path, cluster_limit: bool = True, **options: Any) -> Any:
+    """:func:`vbi_backends.study.run_study` of ``study`` into ``store`` on local workers
+    (``--workers``) or a Dask cluster (``--scheduler``); ``None`` if interrupted.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of :func:`add_runner_arguments`.
+    study : Study
+    store : Path
+        The study's folder.
+    prog, saved : str, Path
+        The command and what holds the finished tasks, for the interruption message.
+    cluster_limit : bool
+        On a cluster, keep at most twice its threads in flight (and say when it has
+        no worker yet).
+    **options
+        Further keywords of ``run_study``.
+    """
+    from vbi_backends.study import run_study
+
+    client = None
+    if args.scheduler:
+        client = connect_scheduler(args.scheduler, args.timeout)
+        options["executor"] = client.get_executor(pure=False)  # every task is distinct
+        if cluster_limit:
+            nthreads = sum(client.nthreads().values())
+            if nthreads == 0:
+                print(f"vbi study: the Dask cluster at {args.scheduler} has no workers yet; "
+                      "tasks wait until workers join", file=sys.stderr)
+            options["max_in_flight"] = 2 * max(nthreads, 1)
+    try:
+        with _interrupt_handlers():
+            return run_study(study, store, workers=args.workers, force=args.force,
+                             failure_stream=sys.stderr, **options)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; finished tasks are saved in {saved}; rerun the same "
+              "command to resume", file=sys.stderr)
+        return None
+    finally:
+        if client is not None:
+            client.close()
+
+
+def run_benchmark(args: argparse.Namespace, study: Any, cfg: Any, *, prog: str = "vbi driveby",
+                  **runner: Any) -> int:
+    """Run a drive-by benchmark with the options of :func:`add_runner_arguments`, write
+    its dataset and score card; the exit status (``vbi driveby FILE`` and ``vbi study
+    FILE`` of a file with a ``[driveby]`` table).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``output``, ``workers``, ``scheduler``, ``timeout``, ``force``, ``figures``
+        (``workers`` and ``samples`` are applied by the caller).
+    study : Study
+        :func:`vbi_backends.driveby.benchmark.driveby_study` of the file.
+    cfg : DrivebyConfig
+        Its ``[driveby]`` table.
+    prog : str
+        The command, for the messages.
+    **runner
+        Further keywords of :func:`run_on_executor` (``progress``, ``batch``, ...: how
+        the tasks run, not what they compute).
+    """
+    from vbi_backends.driveby.dataset import long_table, write_dataset, write_scorecard
+    from vbi_backends.study import read_metrics
+    from vbi_backends.study.plan import study_bridge
+
+    out = Path(args.output) if args.output else Path(f"{study.name}-results")
+    res = run_on_executor(args, study, out / "study", prog=prog, saved=out / "study",
+                          figures=False, **runner)
+    if res is None:
+        return 130
+    f_healthy = float(study_bridge(study).eigen(1)[0][0])
+    table = long_table(read_metrics(out / "study"), cfg.classes, cfg.labels, f_healthy)
+    write_dataset(out, table)
+    write_scorecard(out, table, classes=cfg.classes, labels=cfg.labels, f_healthy=f_healthy,
+                    seed=study.seed, figures=args.figures)
+    n = len(table["sample"])
+    print(f"{study.name}: {res.n_tasks} tasks x {len(cfg.classes)} classes x "
+          f"{len(cfg.labels)} damage states = {n} crossings ({res.n_skipped} tasks already "
+          f"done, {res.n_ran} run now, {res.n_failed_total} failed) in {res.elapsed:.1f} s")
+    print(f"results in {out}/: dataset.csv, dataset.npz, data_dictionary.md, report.md"
+          + (", figures/" if args.figures else ""))
+    return 1 if res.n_failed_total else 0
+
+
+def driveby_data(path: str | None) -> dict[str, Any] | None:
+    """The parsed study file at ``path`` if it has a ``[driveby]`` table, else ``None``
+    (also for no file, an unreadable file or invalid TOML: :func:`load_study` reports
+    those)."""
+    if path is None:
+        return None
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None
+    return data if "driveby" in data else None
+
+
+def _load(path: str | None) -> tuple[Any, Any]:
+    """The study of ``path`` and its drive-by configuration (``None`` without a
+    ``[driveby]`` table)."""
+    from vbi_backends.study import load_study
+
+    data = driveby_data(path)
+    if data is None:
+        return load_study(path), None
+    from vbi_backends.driveby.benchmark import driveby_study
+
+    return driveby_study(data, source=str(path))
+
+
 def run(args: argparse.Namespace) -> int:
-    from vbi_backends.study import StudyError, load_study, run_study
+    from vbi_backends.study import StudyError
 
     if args.template:
         if args.file is not None:
@@ -188,7 +313,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.show_failures and args.output:
         return show_failures(Path(args.output))
-    study = load_study(args.file)
+    study, cfg = _load(args.file)
     if args.samples is not None:
         study = study.with_overrides(samples=args.samples)
     if args.workers is not None and args.workers < 1:
@@ -196,41 +321,27 @@ def run(args: argparse.Namespace) -> int:
     if args.batch is not None and args.batch < 1:
         raise StudyError(f"--batch must be >= 1; got {args.batch}")
     out = Path(args.output) if args.output else Path(f"{study.name}-results")
-    if args.show_failures:
-        return show_failures(out)
+    store = out if cfg is None else out / "study"    # a benchmark: dataset and score card
+    if args.show_failures:                           # in out/, its study in out/study/
+        return show_failures(store)
     if args.dry_run:
         from vbi_backends.study.runner import check_grid_size, prepare_task
 
-        check_grid_size(study, out)  # from the grid's size alone: instant at any size
-        prepare_task(study)          # the models are checked too
-        print(f"study {study.name!r}: {study.grid_text()} -> {out}")
+        check_grid_size(study, store)  # from the grid's size alone: instant at any size
+        prepare_task(study)            # the models are checked too
+        states = ("" if cfg is None else
+                  f" x {len(cfg.classes)} classes x {len(cfg.labels)} damage states")
+        print(f"study {study.name!r}: {study.grid_text()}{states} -> {out}")
         return 0
-    client = None
-    executor = None
-    max_in_flight = None
-    if args.scheduler:
-        client = connect_scheduler(args.scheduler, args.timeout)
-        executor = client.get_executor(pure=False)   # every task is distinct; skip hashing
-        nthreads = sum(client.nthreads().values())
-        if nthreads == 0:
-            print(f"vbi study: the Dask cluster at {args.scheduler} has no workers yet; "
-                  "tasks wait until workers join", file=sys.stderr)
-        max_in_flight = 2 * max(nthreads, 1)
-    try:
-        with _interrupt_handlers():
-            res = run_study(study, out, executor=executor, workers=args.workers,
-                            force=args.force, progress=args.progress,
-                            max_in_flight=max_in_flight, figures=args.figures,
-                            overwrite=args.overwrite, failure_stream=sys.stderr,
-                            batch=args.batch or (4 if args.scheduler else None),
-                            keep_other_code=args.keep_other_code)
-    except KeyboardInterrupt:
-        print(f"vbi study: interrupted; finished tasks are saved in {out / 'study.sqlite'}; "
-              "rerun the same command to resume", file=sys.stderr)
+    opts = {"progress": args.progress, "overwrite": args.overwrite,
+            "batch": args.batch or (4 if args.scheduler else None),
+            "keep_other_code": args.keep_other_code}
+    if cfg is not None:
+        return run_benchmark(args, study, cfg, prog="vbi study", **opts)
+    res = run_on_executor(args, study, out, prog="vbi study", saved=out / "study.sqlite",
+                          figures=args.figures, **opts)
+    if res is None:
         return 130
-    finally:
-        if client is not None:
-            client.close()
     n_failed_total = res.n_failed_total
     print(f"{study.name}: {res.n_tasks} tasks ({res.n_skipped} already done, {res.n_ran} run "
           f"now: {res.n_ok} ok, {res.n_failed} failed) in {res.elapsed:.1f} s")
