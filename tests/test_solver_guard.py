@@ -54,9 +54,16 @@ def test_backend_run_applies_the_memory_guard(monkeypatch):
     def no_solve(*args, **kwargs):
         raise AssertionError("solver started despite the memory limit")
 
-    monkeypatch.setattr(_solver, "solve_coupled_batch", no_solve)
-    for name in ("planar", "coupled-fem", "modal"):
-        backend = get_backend(name)()
+    # the backends import the solver by name: load them BEFORE patching (a backend module
+    # first imported under the patch would keep the stand-in for the rest of the session)
+    from vbi_backends.backends import coupled_fem as cfem
+    from vbi_backends.backends import planar
+
+    classes = {name: get_backend(name) for name in ("planar", "coupled-fem", "modal")}
+    for module in (_solver, planar, cfem):
+        monkeypatch.setattr(module, "solve_coupled_batch", no_solve)
+    for cls in classes.values():
+        backend = cls()
         with pytest.raises(ValueError, match=r"time steps .* the limit is .*VBI_MEMORY_LIMIT"):
             backend.run(sc)
         with pytest.raises(ValueError, match=r"the limit is"):
