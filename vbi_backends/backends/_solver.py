@@ -32,13 +32,14 @@ import scipy.sparse.linalg as spla
 
 from roadsurf.checks import check_hht_alpha
 
+from ..bridges.base import default_output_points
 from ..scenario import Scenario
 from ..vehicles.model import Vehicle
 from ._compile import prepare_run
 from .base import SimulationOutput
 from .factors import Factor, check_solver, factorise
 
-__all__ = ["default_output_points", "solve_coupled", "solve_coupled_batch"]
+__all__ = ["solve_coupled", "solve_coupled_batch"]
 
 _STORE_LIMIT = 2_000_000  # bridge DOF history kept when nt * n_dof is below this
 _CACHE_LIMIT = 25_000_000  # whole-run influence columns when n_touched * n_dof is below this
@@ -46,19 +47,6 @@ _CHUNK_STEPS = 32  # steps per kernel call when the influence entries are comput
 # skip the bridge work of a step while the bridge is exactly at rest and no wheel is on the
 # deck (bit-identical results; False only to test that against the full path)
 _SKIP_AT_REST = True
-
-
-def default_output_points(bridge: Any) -> list[tuple[float, float]]:
-    """Deck points recorded by default: ``bridge.default_output_points()`` if the bridge
-    defines it, else every ``bridge.midspans`` (beams) at y = 0, else the deck centre."""
-    fn = getattr(bridge, "default_output_points", None)
-    if callable(fn):
-        return [(float(a), float(b)) for a, b in fn()]
-    mids = getattr(bridge, "midspans", None)
-    if mids is not None:
-        return [(float(x), 0.0) for x in np.atleast_1d(mids)]
-    y = 0.0 if bridge.y_min <= 0.0 <= bridge.y_max else 0.5 * (bridge.y_min + bridge.y_max)
-    return [(0.5 * (bridge.x_start + bridge.x_end), y)]
 
 
 def _kernel():

@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -33,7 +34,8 @@ import scipy.sparse.linalg as spla
 
 from ..resources import lru_lookup
 
-__all__ = ["Bridge", "check_damping_ratio", "matrix_digest", "rayleigh_coefficients"]
+__all__ = ["Bridge", "check_damping_ratio", "default_output_points", "matrix_digest",
+           "rayleigh_coefficients"]
 
 #: Largest accepted damping ratio (exclusive): 1 is critical damping. Bridges have
 #: 0.005-0.05; a value like 5.0 is a percentage typed as a ratio.
@@ -266,3 +268,16 @@ def _eigen(K: sp.spmatrix, M: sp.spmatrix, k: int) -> tuple[np.ndarray, np.ndarr
     mm = np.einsum("ij,ij->j", vec, M @ vec)
     vec = vec / np.sqrt(mm)
     return np.sqrt(lam) / (2 * math.pi), vec
+
+
+def default_output_points(bridge: Any) -> list[tuple[float, float]]:
+    """Deck points recorded by default: ``bridge.default_output_points()`` if the bridge
+    defines it, else every ``bridge.midspans`` (beams) at y = 0, else the deck centre."""
+    fn = getattr(bridge, "default_output_points", None)
+    if callable(fn):
+        return [(float(a), float(b)) for a, b in fn()]
+    mids = getattr(bridge, "midspans", None)
+    if mids is not None:
+        return [(float(x), 0.0) for x in np.atleast_1d(mids)]
+    y = 0.0 if bridge.y_min <= 0.0 <= bridge.y_max else 0.5 * (bridge.y_min + bridge.y_max)
+    return [(0.5 * (bridge.x_start + bridge.x_end), y)]

@@ -27,9 +27,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ..backends._solver import default_output_points
 from ..backends.factors import band_cholesky
-from .base import Bridge
+from .base import Bridge, default_output_points
 
 __all__ = ["ModalBridge"]
 
