@@ -243,7 +243,7 @@ def _kernel_array(a: Any) -> np.ndarray:
 
     Read-only inputs (the arrays of a ``Surface``, ``Profile`` or ``Tracks``, memory
     maps, broadcast views) would otherwise make numba compile, and cache, another
-    specialisation of each kernel (~1 s per kernel, once per machine).
+    specialisation of each kernel (compiled once per machine).
     """
     return np.require(a, dtype=np.float64, requirements=["C", "W"])
 
