@@ -88,3 +88,15 @@ def test_detrend_lines_removes_the_least_squares_line():
     # what is left has no mean and no slope
     np.testing.assert_allclose(got @ np.ones_like(x), 0.0, atol=tol * x.size)
     np.testing.assert_allclose(got @ (x - x.mean()), 0.0, atol=tol * x.size * x.max())
+
+
+def test_registry_face_is_an_attribute_of_the_package():
+    # `vbi.registry.X` (DESIGN.md's builder layer) works after a bare `import vbi_backends`,
+    # in a fresh interpreter where nothing else has imported the submodule
+    import subprocess
+    import sys
+
+    code = ("import vbi_backends as vbi; "
+            "assert vbi.registry.build_bridge is vbi.builders.build_bridge; "
+            "assert vbi.study.run_study")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -26,11 +26,12 @@ from .scenario_io import load_scenario
 
 
 def __getattr__(name: str):
-    # ``vbi.study`` (the Monte Carlo runner) is imported on first use only.
-    if name == "study":
+    # ``vbi.study`` (the Monte Carlo runner) and ``vbi.registry`` (the compatibility face
+    # of ``vbi.builders``) are imported on first use only.
+    if name in ("study", "registry"):
         import importlib
 
-        return importlib.import_module(".study", __name__)
+        return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'vbi_backends' has no attribute {name!r}")
 
 
