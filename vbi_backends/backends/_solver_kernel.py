@@ -3,7 +3,8 @@
 Module-level ``@njit(cache=True)`` functions (not closures) so that numba's
 on-disk cache is valid across processes (a closure's free variables, jitted helpers,
 would make every new process miss the cache and recompile the kernel). Imported
-lazily by ``_solver._kernel()`` (numba is only imported when a simulation runs). Constant arguments between kernels are passed typed
+lazily by ``_solver._kernel()`` (numba is only imported when a simulation runs).
+Constant arguments between kernels are passed typed
 (``np.bool_(True)``, ``np.int64(0)``): a bare literal makes numba compile one more
 specialization of the callee per constant value, for the same machine code. The helpers
 only called from other kernels are compiled without a CPython wrapper
