@@ -72,7 +72,7 @@ def test_lru_lookup_keeps_the_recent_within_its_budget():
     # the one cache policy of factors and roads: least recently used out, bytes and count
     import numpy as np
 
-    from vbi_backends.resources import lru_lookup
+    from roadsurf.lru import lru_lookup
 
     cache: dict = {}
     built = []

@@ -24,9 +24,11 @@ The limits are separate (a crossing and a road are guarded against their own
 variable); the parsing, the available-memory reader and the byte formatting
 are roadsurf's.
 
-:func:`lru_lookup` is the one per-process cache policy of results that are expensive
-to rebuild and large: least recently used first out, bounded in bytes (and optionally
-in entries). The caches of the package, and why each exists:
+:func:`roadsurf.lru.lru_lookup` is the one per-process cache policy of results that are
+expensive to rebuild and large: least recently used first out, bounded in bytes (and
+optionally in entries); roadsurf's conditional factors of 2D surface strips
+(:func:`roadsurf.surface_strip`, the last 4, <= 256 MB) use it too. The caches of this
+package, and why each exists:
 
 - ``backends.factors``: the factors of the effective deck matrix by content
   (:data:`~vbi_backends.backends.factors.FACTOR_CACHE_BYTES`): every crossing of a study
@@ -47,7 +49,6 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
@@ -58,9 +59,10 @@ from roadsurf.checks import (
     format_bytes,
     parse_memory_limit,
 )
+from roadsurf.lru import lru_lookup  # noqa: F401  (importable here as before; home: roadsurf)
 
 __all__ = ["ENV_VAR", "CrossingEstimate", "DeckEstimate", "check_crossing", "check_deck",
-           "check_road", "estimate_crossing", "estimate_deck", "lru_lookup", "memory_limit",
+           "check_road", "estimate_crossing", "estimate_deck", "memory_limit",
            "parse_bytes"]
 
 #: Environment variable that sets the memory limit of one crossing (module docstring).
@@ -255,39 +257,3 @@ def check_deck(what: str, mesh: tuple[int, int], dofs_per_node: int,
             f"{est.half_bandwidth}); the limit is {format_bytes(lim)} (set {ENV_VAR}, "
             f"default half the available memory): use a coarser mesh")
     return est
-
-
-def lru_lookup(cache: dict[Any, Any], key: Hashable, build: Callable[[], Any], *,
-               nbytes: Callable[[Any], int], max_bytes: int,
-               max_items: int | None = None) -> Any:
-    """The value of ``key`` in the LRU ``cache``, built on a miss.
-
-    Parameters
-    ----------
-    cache : dict
-        The cache, least recently used first (updated in place).
-    key : hashable
-    build : callable
-        ``build() -> value`` on a miss (never ``None``).
-    nbytes : callable
-        ``nbytes(value) -> int``, the memory a value holds, bytes.
-    max_bytes : int
-        Budget of the whole cache, bytes: the least recently used values are dropped
-        beyond it; a value larger than it is returned but not kept (and evicts nothing).
-    max_items : int, optional
-        At most this many values.
-
-    Returns
-    -------
-    The cached or newly built value.
-    """
-    hit = cache.pop(key, None)
-    if hit is None:
-        hit = build()
-    if nbytes(hit) > max_bytes:   # never kept, and it does not flush the others
-        return hit
-    cache[key] = hit   # most recently used last
-    while len(cache) > 1 and ((max_items is not None and len(cache) > max_items)
-                              or sum(nbytes(v) for v in cache.values()) > max_bytes):
-        cache.pop(next(iter(cache)))
-    return hit

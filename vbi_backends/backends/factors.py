@@ -56,9 +56,11 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from roadsurf.lru import lru_lookup
+
 from ..bridges.base import matrix_digest
 from ..resources import ENV_VAR as MEMORY_ENV_VAR
-from ..resources import lru_lookup, memory_limit
+from ..resources import memory_limit
 
 __all__ = ["AUTO_BAND_NNZ", "COLUMN_BLOCK", "FACTOR_CACHE_BYTES", "SOLVERS", "Factor",
            "available_solvers", "band_cholesky", "band_order", "cached", "check_solver",

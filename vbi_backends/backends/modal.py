@@ -22,9 +22,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from roadsurf.lru import lru_lookup
+
 from ..bridges.base import Bridge, matrix_digest
 from ..bridges.modal import ModalBridge
-from ..resources import lru_lookup
 from ..scenario import Scenario
 from .base import SimulationOutput
 from .coupled_fem import CoupledFEMBackend, check_mesh

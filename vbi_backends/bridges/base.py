@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..resources import lru_lookup
+from roadsurf.lru import lru_lookup
 
 __all__ = ["Bridge", "check_damping_ratio", "default_output_points", "matrix_digest",
            "rayleigh_coefficients"]

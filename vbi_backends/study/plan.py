@@ -29,12 +29,13 @@ from typing import Any
 
 import numpy as np
 
+from roadsurf.lru import lru_lookup
+
 from .. import builders
 from ..builders import wheel_paths
 from ..motion import RUN_IN_TOLERANCE, run_in_approach
 from ..plan import ROAD_MARGIN, batch_key
 from ..plan import road_length as _need_length
-from ..resources import lru_lookup
 from .definition import (
     PLACEMENT_KEYS,
     Study,

@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
+from roadsurf.lru import lru_lookup
+
 from .. import builders
-from ..resources import lru_lookup
 from .definition import (
     Study,
     StudyError,
