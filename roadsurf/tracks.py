@@ -67,6 +67,7 @@ from .checks import (
 from .coherence import CoherenceEstimate, CoherenceFit, estimate_coherence
 from .coherence import coherence as _coherence
 from .isotropic import outer_band
+from .lru import lru_lookup
 from .profiles import (
     AMPLITUDES,
     Profile,
@@ -341,9 +342,23 @@ def _iso_table(psd: RoadPSD, b: float,
     return tuple(breaks), tuple(splines)
 
 
+def separation_key(b: float) -> float:
+    """``b`` (m) rounded to 12 significant digits: the separation at which the isotropic
+    coherence is evaluated and cached.
+
+    Lines built as ``y + j dy`` give the same separation in several last-bit variants
+    (1.83 and 1.8300000000000003 m); each would cost its own coherence table
+    (~40 ms). Moving ``b`` by at most 5e-13 of itself changes ``gamma`` by at most
+    2.4e-13 (measured for ISO 8608 class C, ``b`` = 0.05-3 m, at 400 frequencies: the
+    size of the quadrature's own round-off), far below the tables' 1e-6 interpolation
+    error.
+    """
+    return float(f"{float(b):.12g}")
+
+
 def _iso_on_bins(psd: RoadPSD, n: np.ndarray, b: float,
                  n_outer: float | None = None) -> np.ndarray:
-    breaks, splines = _iso_table(psd, float(b), outer_band(psd, n_outer))
+    breaks, splines = _iso_table(psd, separation_key(b), outer_band(psd, n_outer))
     idx = np.clip(np.searchsorted(np.asarray(breaks), n, side="right") - 1, 0, len(splines) - 1)
     out = np.empty(n.shape)
     for i, sp in enumerate(splines):
@@ -444,6 +459,8 @@ def _bin_coherence(psd: RoadPSD, grid: Any, kind: str, coherence: Any,
     cache: dict[float, np.ndarray] = {}
 
     def get(b: float) -> np.ndarray:
+        if kind in ("isotropic", "surface"):
+            b = separation_key(b)
         if b not in cache:
             if kind in ("isotropic", "surface"):
                 # the edge bins straddle n_min / n_max: their variance is the in-band
@@ -712,8 +729,11 @@ def surface_strip(psd: RoadPSD, offsets: Any, length: float, dx: float, *,
         xe = np.empty((ye.size, grid.nf), dtype=complex)
         for j in range(ye.size):
             xe[j] = spectral_noise(res["rng"], grid.nf, amplitudes)
-        gam = _bin_coherence(psd, grid, "isotropic", None, n_outer)
-        ce = _conditional_lines(yw, ye, big_l, res["xis"], xe, gam) * grid.amplitude
+        key = (psd, float(length), float(dx), yw.tobytes(), ye.tobytes(), meta["n_outer"])
+        m, sq = _strip_factor(key, lambda: _conditional_factor(
+            yw, ye, big_l, _bin_coherence(psd, grid, "isotropic", None, n_outer)))
+        ce = (np.einsum("fik,kf->if", m, res["xis"])
+              + np.einsum("fik,kf->if", sq, xe)) * grid.amplitude
         z = np.concatenate([z, fft_synthesize(grid, ce)])
     y_all = np.concatenate([yw, ye])
     order = np.argsort(y_all, kind="stable")
@@ -724,16 +744,39 @@ def surface_strip(psd: RoadPSD, offsets: Any, length: float, dx: float, *,
                   coherence="surface-strip", seed=res["rec"], meta=meta)
 
 
-def _conditional_lines(yw: np.ndarray, ye: np.ndarray, big_l: np.ndarray, xw: np.ndarray,
-                       xe: np.ndarray, gam: Callable[[float], np.ndarray]) -> np.ndarray:
-    """Unit-amplitude coefficients ``(ne, nf)`` of lines at ``ye`` given the wheel lines.
+#: The conditional factors of the last strips (:func:`_strip_factor`): every sample of a
+#: study's road draws new noises on the same geometry and spectrum.
+_STRIP_FACTORS: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
+_STRIP_CACHE_ITEMS, _STRIP_CACHE_BYTES = 4, 256 * 2**20
+
+
+def _strip_factor(key: Any, build: Callable[[], tuple[np.ndarray, np.ndarray]]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """``build()`` (the factors ``M``, ``S`` of :func:`_conditional_factor`), cached by
+    ``key`` (spectrum, length, spacing, line positions, outer band) for the last
+    :data:`_STRIP_CACHE_ITEMS` strips of at most :data:`_STRIP_CACHE_BYTES` in all (a
+    larger one is not kept; :func:`roadsurf.lru.lru_lookup`); read-only arrays."""
+    def read_only() -> tuple[np.ndarray, np.ndarray]:
+        out = build()
+        for a in out:
+            a.setflags(write=False)
+        return out
+
+    return lru_lookup(_STRIP_FACTORS, key, read_only, nbytes=lambda v: v[0].nbytes + v[1].nbytes,
+                      max_bytes=_STRIP_CACHE_BYTES, max_items=_STRIP_CACHE_ITEMS)
+
+
+def _conditional_factor(yw: np.ndarray, ye: np.ndarray, big_l: np.ndarray,
+                        gam: Callable[[float], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Factors ``(M, S)`` (nf, ne, nw), (nf, ne, ne) of lines at ``ye`` given the wheel
+    lines at ``yw``: their unit-amplitude coefficients are ``M xi_w + S xi_e``.
 
     ``R_ew`` (nf, ne, nw) and ``R_ee`` (nf, ne, ne) from ``gam``; ``M = R_ew L_w^-T``
     (pseudo-inverse: exact where ``L_w`` is singular, e.g. coincident coherence 1);
     ``S`` a square root of the Schur complement ``R_ee - M M^T`` (eigen, clipped at 0:
     it is semi-definite up to rounding when lines are very close at low n).
     """
-    nf = xw.shape[1]
+    nf = big_l.shape[0]
     ne, nw = ye.size, yw.size
     r_ew = np.empty((nf, ne, nw))
     for i in range(ne):
@@ -747,4 +790,4 @@ def _conditional_lines(yw: np.ndarray, ye: np.ndarray, big_l: np.ndarray, xw: np
     m = np.einsum("fij,fkj->fik", r_ew, np.linalg.pinv(big_l, rcond=1e-12))
     w, v = np.linalg.eigh(r_ee - np.einsum("fik,fjk->fij", m, m))
     sq = v * np.sqrt(np.clip(w, 0.0, None))[:, None, :]
-    return np.einsum("fik,kf->if", m, xw) + np.einsum("fik,kf->if", sq, xe)
+    return m, sq

@@ -458,3 +458,27 @@ def test_isotropic_table_accurate_next_to_n_min():
         for b in (0.5, 1.83):
             # documented accuracy of the cubic-spline tables: 1e-6
             assert np.max(np.abs(_iso_on_bins(psd, n, b) - coherence(psd, n, b))) < 1e-6
+
+
+def test_surface_strip_reuses_its_conditional_factor_bit_for_bit():
+    # every sample of a strip shares M and S (same spectrum, geometry, outer band): the
+    # second seed is drawn with the cached factors, and equals a draw with the cache empty
+    import importlib
+
+    tr = importlib.import_module("roadsurf.tracks")   # rs.tracks is the function
+
+    kw = dict(half_width=0.2, seed=2)
+    tr._STRIP_FACTORS.clear()
+    first = tr.surface_strip(PSD, [-0.9, 0.9], 60.0, 0.05, half_width=0.2, seed=1)
+    assert len(tr._STRIP_FACTORS) == 1
+    cached = tr.surface_strip(PSD, [-0.9, 0.9], 60.0, 0.05, **kw)
+    assert len(tr._STRIP_FACTORS) == 1
+    tr._STRIP_FACTORS.clear()
+    fresh = tr.surface_strip(PSD, [-0.9, 0.9], 60.0, 0.05, **kw)
+    np.testing.assert_array_equal(cached.z, fresh.z)
+    assert not np.array_equal(first.z, fresh.z)
+    m, sq = next(iter(tr._STRIP_FACTORS.values()))
+    assert not (m.flags.writeable or sq.flags.writeable)
+    for length in (40.0, 41.0, 42.0, 43.0, 44.0):      # at most 4 strips are kept
+        tr.surface_strip(PSD, [-0.9, 0.9], length, 0.05, half_width=0.1, seed=1)
+    assert len(tr._STRIP_FACTORS) == tr._STRIP_CACHE_ITEMS
