@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy import integrate, signal
+from scipy import integrate
 
 from .checks import check_finite_array, check_increasing, check_positive, check_uniform_profile
 
@@ -902,6 +902,8 @@ def estimate_psd(x: Any, z: Any, *, nperseg: int | None = None, window: str = "h
         nperseg = 2 ** math.floor(math.log2(max(z.size // 2, 8)))
     elif not (isinstance(nperseg, (int, np.integer)) and 8 <= nperseg <= z.size):
         raise ValueError(f"nperseg must be an integer in [8, {z.size}]; got {nperseg!r}")
+    from scipy import signal  # ~0.7 s to import: only when a PSD is estimated
+
     n, gd = signal.welch(z, fs=1.0 / dx, window=window, nperseg=int(nperseg),
                          detrend=detrend, scaling="density", return_onesided=True)
     return n[1:], gd[1:]

@@ -7,13 +7,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
-import lmfit
 import numpy as np
 from scipy import special
 
 from .semi_analytical import matern_coherence
+
+if TYPE_CHECKING:
+    from .lmfit_model import CoherenceModel
 
 __all__ = ["ModelSpec", "coherence_models", "get_model", "model_spec"]
 
@@ -150,28 +152,6 @@ _MODELS: dict[str, ModelSpec] = {
 }
 
 
-class _CoherenceModel(lmfit.Model):
-    """lmfit Model of ``gamma(x, r)`` with bounds and a data-driven ``guess``."""
-
-    def __init__(self, spec: ModelSpec, **kwargs: Any) -> None:
-        super().__init__(spec.func, independent_vars=["x", "r"], name=spec.name, **kwargs)
-        self.spec = spec
-        for p, h in spec.hints.items():
-            self.set_param_hint(p, **h)
-
-    def guess(self, data: Any, x: Any = None, r: Any = None, **kws: Any) -> lmfit.Parameters:
-        """Starting values from the data (``x``: 2 pi n b; ``r``: n / n_max)."""
-        g = np.asarray(data, dtype=float).ravel()
-        xx = np.asarray(x, dtype=float).ravel()
-        rr = np.zeros_like(xx) if r is None else np.broadcast_to(r, np.shape(x)).ravel()
-        vals = self.spec.guess(g, xx, rr)
-        pars = self.make_params()
-        for k, v in vals.items():
-            h = self.spec.hints[k]
-            pars[k].set(value=float(np.clip(v, h["min"], h["max"])))
-        return lmfit.models.update_param_vals(pars, self.prefix, **kws)
-
-
 def coherence_models() -> dict[str, str]:
     """Registered closed-form coherence models: ``{name: formula}``.
 
@@ -195,7 +175,7 @@ def model_spec(name: str) -> ModelSpec:
     return _MODELS[name]
 
 
-def get_model(name: str) -> _CoherenceModel:
+def get_model(name: str) -> CoherenceModel:
     """The lmfit :class:`~lmfit.Model` of coherence model ``name``.
 
     Its function signature is ``f(x, r, **params)``; ``model.spec.source``
@@ -206,4 +186,6 @@ def get_model(name: str) -> _CoherenceModel:
     ValueError
         Unknown name (the message lists the registered models).
     """
-    return _CoherenceModel(model_spec(name))
+    from .lmfit_model import CoherenceModel  # lmfit is imported on the first fit
+
+    return CoherenceModel(model_spec(name))

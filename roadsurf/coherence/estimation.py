@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from ..checks import check_uniform_profile
 
@@ -104,6 +103,8 @@ def estimate_coherence(x: Any, z_left: Any, z_right: Any, *, nperseg: int | None
         nperseg = 2 ** math.floor(math.log2(max(zl.size // 8, 8)))
     elif not (isinstance(nperseg, (int, np.integer)) and 8 <= nperseg <= zl.size):
         raise ValueError(f"nperseg must be an integer in [8, {zl.size}]; got {nperseg!r}")
+    from scipy import signal  # ~0.7 s to import: only when a coherence is estimated
+
     kw = dict(fs=1.0 / dx, window=window, nperseg=int(nperseg), detrend=detrend)
     n, s11 = signal.welch(zl, **kw)
     _, s22 = signal.welch(zr, **kw)

@@ -16,9 +16,8 @@ import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import lmfit
 import numpy as np
 
 from ..checks import check_finite_array, check_increasing, is_number
@@ -27,6 +26,9 @@ from ..psd import RoadPSD
 from .closed_forms import coherence_models, get_model, model_spec
 from .estimation import CoherenceEstimate, estimate_coherence
 from .semi_analytical import as_frequencies, as_separations, coherence
+
+if TYPE_CHECKING:
+    import lmfit
 
 __all__ = ["CLIP_TOLERANCE", "CoherenceFit", "fit_coherence"]
 
