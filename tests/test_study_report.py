@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import copy
+import json
+import multiprocessing
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from vbi_backends.study import Study, read_metrics, run_study
+
+ROOT = Path(__file__).resolve().parents[1]
 
 SYNTH = {
     "study": {"name": "synthetic", "seed": 7, "samples": 5},
@@ -76,7 +84,8 @@ def test_no_daf_quantity_no_code_section(tmp_path):
 
 
 def test_report_titles_carry_units_verdicts_and_the_tyre_dimension(tmp_path):
-    from vbi_backends.study.report import figure_cell, metric_title
+    from vbi_backends.study.figures import figure_cell
+    from vbi_backends.study.report import metric_title
 
     d = copy.deepcopy(SYNTH)
     d["grid"]["tyres"] = ["point", [0.254, 0.508]]
@@ -155,3 +164,46 @@ def test_conclusions_name_the_tyre_and_call_effects_only_beyond_chance_and_error
     assert "[tyre `vehicle` - tyre `point`, same road and description]" in tyre
     assert "**effect measured" in tyre
     assert "isotropic` and `surface` are the same lines by construction" in text
+
+
+_FIGURES_CHILD = """
+import json, sys
+from vbi_backends.study import Study, run_study
+from vbi_backends.study.figures import FIGURES, _processes, render_figures
+from vbi_backends.study.identity import code_identity, task_identity
+from vbi_backends.study.store import StudyStore
+from vbi_backends.study.summary import summarize, with_task_fields
+from vbi_backends.study.tasks import synthetic_task
+
+st = Study.from_dict(json.loads(sys.argv[1]))
+run_study(st, sys.argv[2], workers=1, progress=False, figures=False)
+store = StudyStore(sys.argv[2], st, task_identity(synthetic_task),
+                   code=code_identity(synthetic_task))
+rows = with_task_fields(st, store.rows(st.tasks()))
+store.close()
+head, body = summarize(st, rows)
+summary = [dict(zip(head, r)) for r in body]
+assert _processes(len(FIGURES), 3) == 3            # three forked processes draw
+here = render_figures(st, rows, summary, processes=1)
+forked = render_figures(st, rows, summary, processes=3)
+assert [k for k, _, _ in here] == [k for k, _, _ in FIGURES]   # all six apply here
+assert all(png[:8] == b"\\x89PNG\\r\\n\\x1a\\n" for _, _, png in here)
+print("same" if forked == here else "different")
+"""
+
+
+@pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(),
+                    reason="figures are drawn on forked processes only where fork exists")
+def test_figures_drawn_on_processes_equal_those_drawn_here(tmp_path):
+    # render_figures forks one process per figure (up to the cores) from a process with
+    # one thread (a fresh interpreter here: the test process may run threads); what they
+    # return is what one process draws: the same PNG bytes, figures, FIGURES order
+    d = copy.deepcopy(SYNTH)
+    d["grid"]["backends"] = ["planar", "vertical"]
+    d["outputs"]["quantities"] = ["daf_deflection", "body_acc_rms"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    res = subprocess.run([sys.executable, "-c", _FIGURES_CHILD, json.dumps(d),
+                          str(tmp_path / "o")], env=env, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split()[-1] == "same"

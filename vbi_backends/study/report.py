@@ -17,7 +17,6 @@ replaces it instead. The ``.new`` files are always rewritten.
 from __future__ import annotations
 
 import hashlib
-import io
 import math
 import os
 from collections.abc import Sequence
@@ -28,13 +27,11 @@ import numpy as np
 
 from ..builders import METRICS
 from .definition import Study, metric_name
+from .figures import metric_values, render_figures
 from .store import StudyStore, file_sha256
 from .summary import csv_text, metrics_table, summarize, with_task_fields
 
 __all__ = ["OutputWriter", "write_outputs"]
-
-_FIG_DPI = 110
-
 
 class OutputWriter:
     """Write a study's output files without ever losing a user's edits.
@@ -127,7 +124,8 @@ def write_outputs(study: Study, store: StudyStore, folder: str | os.PathLike[str
         w.remove("failures.csv")
     summary = [dict(zip(sh, r)) for r in sb]
     if figures:
-        out.update(_figures(study, rows, summary, w))
+        for key, name, png in render_figures(study, rows, summary):
+            out[key] = w.put(f"figures/{name}", png)
     report = _report_text(study, rows, summary, out, folder)
     out["report"] = w.put("report.md", report.encode("utf-8"))
     for target, _ in w.kept:
@@ -138,194 +136,6 @@ def write_outputs(study: Study, store: StudyStore, folder: str | os.PathLike[str
 # ----------------------------------------------------------------------------
 # Figures
 # ----------------------------------------------------------------------------
-
-def _png(fig: Any) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=_FIG_DPI)
-    return buf.getvalue()
-
-
-def _values(rows: Sequence[dict[str, Any]], metric: str, **where: Any) -> np.ndarray:
-    return np.array([r["metrics"].get(metric, math.nan) for r in rows
-                     if r["status"] == "ok" and all(r[k] == v for k, v in where.items())],
-                    dtype=float)
-
-
-#: (marker, line style) per series of a panel whose series may coincide.
-_STYLES = (("o", "-"), ("s", "--"), ("^", ":"), ("D", "-."), ("v", (0, (5, 1))))
-
-
-def _dodge(speeds: Sequence[float], i: int, n: int) -> float:
-    """Speed offset (m/s) of series ``i`` of ``n``: 1.5 % of the smallest speed step."""
-    steps = np.diff(sorted(speeds))
-    step = float(steps.min()) if steps.size else 1.0
-    return 0.015 * step * (i - 0.5 * (n - 1))
-
-
-def figure_cell(study: Study) -> str:
-    """What the figures of a study with vehicle / lane / tyre dimensions show (their
-    reference entries, e.g. ``"vehicle h20_44, lane 0 m, tyre vehicle"``); "" without."""
-    parts = []
-    if study.has_vehicle_grid:
-        rl = study.reference_lane if study.lane_offsets else 0.0
-        parts.append(f"vehicle {study.reference_vehicle or 'of the study'}, lane {rl:g} m")
-    if study.tyres:
-        parts.append(f"tyre {study.reference_tyre}")
-    return ", ".join(parts)
-
-
-def _band_plot(ax: Any, speeds: Sequence[float], rows: Sequence[dict[str, Any]], metric: str,
-               label: str, color: Any, *, style: tuple[str, Any] = ("o", "-"),
-               dodge: float = 0.0, **where: Any) -> None:
-    lo, med, hi, vs = [], [], [], []
-    for v in speeds:
-        x = _values(rows, metric, speed=v, **where)
-        x = x[np.isfinite(x)]
-        if x.size:
-            q = np.percentile(x, [5, 50, 95])
-            lo.append(q[0])
-            med.append(q[1])
-            hi.append(q[2])
-            vs.append(v + dodge)
-    if vs:
-        ax.fill_between(vs, lo, hi, color=color, alpha=0.18, lw=0)
-        ax.plot(vs, med, marker=style[0], linestyle=style[1], color=color, label=label,
-                ms=4, mfc="none" if style[0] != "o" else color)
-
-
-def _grid_fig(n: int, *, width: float = 4.2, height: float = 3.2) -> tuple[Any, list[Any]]:
-    from matplotlib.figure import Figure
-
-    ncol = min(n, 3)
-    nrow = math.ceil(n / ncol)
-    fig = Figure(figsize=(width * ncol, height * nrow), layout="constrained")
-    axes = [fig.add_subplot(nrow, ncol, i + 1) for i in range(n)]
-    return fig, axes
-
-
-def _colors(n: int) -> list[Any]:
-    from matplotlib import colormaps
-
-    cmap = colormaps["tab10"]
-    return [cmap(i % 10) for i in range(n)]
-
-
-def _figures(study: Study, rows: Sequence[dict[str, Any]], summary: list[dict[str, Any]],
-             w: OutputWriter) -> dict[str, Path]:
-    out: dict[str, Path] = {}
-    if study.has_vehicle_grid:      # the figures show the reference vehicle and lane
-        rl = study.reference_lane if study.lane_offsets else 0.0
-        rows = [r for r in rows if r.get("vehicle") == study.reference_vehicle
-                and r.get("lane") == rl]
-        summary = [r for r in summary if r["vehicle"] == study.reference_vehicle
-                   and r["lane_offset"] == rl]
-    if study.tyres:                 # ... and the reference tyre model
-        rows = [r for r in rows if r.get("tyre") == study.reference_tyre]
-        summary = [r for r in summary if r["tyre"] == study.reference_tyre]
-    shown = figure_cell(study)
-
-    def _save(fig: Any, name: str) -> Path:
-        if shown:                   # the grid cell these panels show, under them
-            fig.supxlabel(f"shown: {shown} (the study's reference entries)", fontsize=8)
-        return w.put(f"figures/{name}", _png(fig))
-
-    names = study.metric_names
-    daf = [n for n in names if n.startswith("daf_")]
-    speeds = list(study.speeds)
-    if daf:
-        m = daf[0]
-        # DAF vs speed, one panel per backend, a band per description.
-        fig, axes = _grid_fig(len(study.backends))
-        cols = _colors(len(study.descriptions))
-        for ax, b in zip(axes, study.backends):
-            for d, c in zip(study.descriptions, cols):
-                _band_plot(ax, speeds, rows, m, d, c, backend=b, description=d)
-            ax.set(title=f"backend: {b}", xlabel="speed (m/s)", ylabel=m)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.suptitle(f"{m}: median and 5-95 % band per road description")
-        out["fig_daf_descriptions"] = _save(fig, "daf_vs_speed_descriptions.png")
-        # DAF vs speed, one panel per description, a band per backend.
-        fig, axes = _grid_fig(len(study.descriptions))
-        cols = _colors(len(study.backends))
-        for ax, d in zip(axes, study.descriptions):
-            # backends that agree (modal vs coupled-fem) would hide each other's line:
-            # own marker and line style each, dodged along the speed axis
-            for i, (b, c) in enumerate(zip(study.backends, cols)):
-                _band_plot(ax, speeds, rows, m, b, c, backend=b, description=d,
-                           style=_STYLES[i % len(_STYLES)],
-                           dodge=_dodge(speeds, i, len(study.backends)))
-            ax.set(title=f"road: {d}", xlabel="speed (m/s)", ylabel=m)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=8)
-        fig.suptitle(f"{m}: median and 5-95 % band per backend")
-        out["fig_daf_backends"] = _save(fig, "daf_vs_speed_backends.png")
-        # Histograms at the highest speed.
-        v = max(speeds)
-        fig, axes = _grid_fig(len(study.backends))
-        cols = _colors(len(study.descriptions))
-        for ax, b in zip(axes, study.backends):
-            allx = _values(rows, m, speed=v, backend=b)
-            allx = allx[np.isfinite(allx)]
-            if allx.size:
-                lo, hi = float(allx.min()), float(allx.max())
-                edges = np.linspace(lo, hi if hi > lo else lo + 1e-9, 16)
-                for d, c in zip(study.descriptions, cols):
-                    x = _values(rows, m, speed=v, backend=b, description=d)
-                    ax.hist(x[np.isfinite(x)], bins=edges, histtype="step", color=c, label=d,
-                            lw=1.5)
-            ax.set(title=f"backend: {b}, {v:g} m/s", xlabel=m, ylabel="count")
-            ax.legend(fontsize=8)
-        out["fig_histograms"] = _save(fig, "daf_histograms.png")
-        # Paired differences against the reference description.
-        others = [d for d in study.descriptions if d != study.reference]
-        if others:
-            fig, axes = _grid_fig(len(study.backends))
-            cols = _colors(len(study.descriptions))
-            for ax, b in zip(axes, study.backends):
-                for d, c in zip(study.descriptions, cols):
-                    if d == study.reference:
-                        continue
-                    _paired_errorbar(ax, summary, m, b, d, "diff", c,
-                                     f"{d} - {study.reference}")
-                _paired_axes(ax, f"backend: {b}", m)
-            fig.suptitle(f"paired difference vs '{study.reference}' with "
-                         f"{study.confidence:.0%} confidence interval")
-            out["fig_paired"] = _save(fig, "paired_differences.png")
-        # Paired differences against the reference backend (model fidelity).
-        rb = study.reference_backend
-        others_b = [b for b in study.backends if b != rb]
-        if others_b:
-            fig, axes = _grid_fig(len(study.descriptions))
-            cols = _colors(len(study.backends))
-            for ax, d in zip(axes, study.descriptions):
-                for b, c in zip(study.backends, cols):
-                    if b == rb:
-                        continue
-                    _paired_errorbar(ax, summary, m, b, d, "bdiff", c, f"{b} - {rb}")
-                _paired_axes(ax, f"road: {d}", m)
-            fig.suptitle(f"model fidelity: paired difference vs backend '{rb}' with "
-                         f"{study.confidence:.0%} confidence interval")
-            out["fig_backends_paired"] = _save(fig, "backend_differences.png")
-    comfort = [n for n in ("body_acc_rms_wk", "body_acc_rms") if n in names]
-    if comfort:
-        fig, axes = _grid_fig(len(comfort) * len(study.backends))
-        cols = _colors(len(study.descriptions))
-        i = 0
-        for m in comfort:
-            for b in study.backends:
-                ax = axes[i]
-                i += 1
-                for d, c in zip(study.descriptions, cols):
-                    _band_plot(ax, speeds, rows, m, d, c, backend=b, description=d)
-                ax.set(title=f"{m}, backend: {b}", xlabel="speed (m/s)",
-                       ylabel=f"{m} ({METRICS[m][0]})")
-                ax.grid(alpha=0.3)
-                ax.legend(fontsize=8)
-        fig.suptitle("vehicle comfort: body acceleration RMS (median, 5-95 % band)")
-        out["fig_comfort"] = _save(fig, "comfort.png")
-    return out
-
 
 # ----------------------------------------------------------------------------
 # Markdown
@@ -545,7 +355,7 @@ def _code_allowance_lines(study: Study, rows: Sequence[dict[str, Any]]) -> list[
                   + " | ".join(f"share > {k} ({f:.4f})" for k, f in col.items()) + " |",
                   "|" + "---|" * (7 + len(facs))]
         for where in _grid_cells(study):
-            x = _values(rows, name, **where)
+            x = metric_values(rows, name, **where)
             x = x[np.isfinite(x)]
             if not x.size:
                 continue
@@ -588,25 +398,3 @@ def _diff(r: dict[str, Any], prefix: str, is_reference: bool) -> tuple[str, str]
 
 def _kv(d: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v!r}" for k, v in d.items())
-
-
-def _paired_errorbar(ax: Any, summary: list[dict], metric: str, backend: str,
-                     description: str, prefix: str, color: Any, label: str) -> None:
-    """Paired difference vs speed with its confidence interval, for one summary cell
-    series; ``prefix`` is ``"diff"`` (vs the reference description) or ``"bdiff"``
-    (vs the reference backend)."""
-    s = [r for r in summary if r["metric"] == metric and r["backend"] == backend
-         and r["description"] == description]
-    vs = np.array([r["speed"] for r in s])
-    mu = np.array([r[f"{prefix}_mean"] for r in s])
-    err = np.array([[r[f"{prefix}_mean"] - r[f"{prefix}_low"] for r in s],
-                    [r[f"{prefix}_high"] - r[f"{prefix}_mean"] for r in s]])
-    ax.errorbar(vs, mu, yerr=err, fmt="o-", color=color, capsize=3, ms=4, label=label)
-
-
-def _paired_axes(ax: Any, title: str, metric: str) -> None:
-    """Zero line, labels, grid and legend of a paired-difference panel."""
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set(title=title, xlabel="speed (m/s)", ylabel=f"paired difference of {metric}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
