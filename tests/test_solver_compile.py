@@ -98,3 +98,66 @@ def test_prepare_run_is_free_once_compiled_and_survives_no_temp_folder(monkeypat
         pass
     vbi.simulate(sc, "planar")
     assert started == []
+
+
+def _real_signatures(monkeypatch, scenarios, backend):
+    """The kernel signatures of the first ``run`` call of ``simulate_batch(scenarios)``."""
+    import vbi_backends as vbi
+    from vbi_backends.backends import _compile, _solver
+
+    seen = []
+
+    def record(*args):
+        seen.append(_compile.signatures(*args))
+
+    monkeypatch.setattr(_solver, "prepare_run", record)
+    monkeypatch.setattr(_compile, "_cached", lambda *a: False)   # record even when loaded
+    vbi.simulate_batch(scenarios, backend)
+    return seen[0]
+
+
+@pytest.mark.parametrize("case", ["beam-planar", "deck-coupled-batch", "patch-vertical"])
+def test_example_inputs_have_the_types_of_real_inputs(monkeypatch, case):
+    """The compile helper compiles for INPUT_TYPES without being sent the real types: they
+    must be the types of every simulation's inputs (here: a beam with a sprung mass, a
+    girder deck with the 3D truck and two samples advanced together, a tyre patch)."""
+    import roadsurf as rs
+    import vbi_backends as vbi
+    from vbi_backends.backends import _compile
+
+    if case == "beam-planar":
+        br = vbi.bridges.beam(spans=[20.0], EI=4.0e10, mass_per_length=15000.0,
+                              n_elements=8)
+        scs, backend = [vbi.Scenario(bridge=br, vehicle=vbi.vehicles.sprung_mass(),
+                                     speed=20.0)], "planar"
+    elif case == "deck-coupled-batch":
+        br = vbi.bridges.girder_bridge(mesh=(10, 8))
+        scs = [vbi.Scenario(bridge=br, vehicle=vbi.vehicles.h20_44(), speed=20.0, road=r)
+               for r in (rs.tracks(rs.ISO8608("B"), [-0.915, 0.915], 200.0, 0.05, seed=s,
+                                   start=-100.0) for s in (1, 2))]
+        backend = "coupled-fem"
+    else:
+        br = vbi.bridges.beam(spans=[20.0], EI=4.0e10, mass_per_length=15000.0,
+                              n_elements=8)
+        scs, backend = [vbi.Scenario(bridge=br, vehicle=vbi.vehicles.h20_44(), speed=15.0,
+                                     tyre_patch="vehicle")], "vertical"
+    real = _real_signatures(monkeypatch, scs, backend)
+    example = _compile.signatures(kern, *_compile.example_inputs(kern))
+    assert example == real
+
+
+@pytest.mark.slow
+def test_the_helper_compiles_the_stage_without_the_package(tmp_path):
+    """The helper process (loading two files by path, no ``vbi_backends`` import) fills
+    numba's cache with the stage ``prepare_run`` then loads."""
+    code = ("from vbi_backends.backends import _compile, _solver_kernel as k\n"
+            "p = _compile._helper(k)\n"
+            "assert p.wait() == 0\n"
+            "sig = _compile.signatures(k, *_compile.example_inputs(k))['correct_stage']\n"
+            "print(_compile._cached(k.correct_stage, sig), len(k.correct_stage.overloads))\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert res.returncode == 0, res.stderr
+    # loaded from the helper's cache, not compiled here (the parent compiled nothing)
+    assert res.stdout.split()[-2:] == ["True", "1"]

@@ -3,7 +3,7 @@
 :func:`~vbi_backends.backends._solver_kernel.run` is one call tree of compiled
 functions; numba compiles it on the first call after an install (or an edit of the
 kernel file) and caches it on disk (``cache=True``). Compiling the tree takes about
-30 s of CPU in one process. :func:`prepare_run` splits that work before the first call
+20 s of CPU in one process. :func:`prepare_run` splits that work before the first call
 of a process: a helper process compiles the per-sample stage
 (:func:`~vbi_backends.backends._solver_kernel.correct_stage` and its callees) while this
 process compiles the other stages, then :func:`run` itself is compiled here, loading the
@@ -11,6 +11,12 @@ helper's stage from numba's cache. A lock file makes the processes of a pool (``
 study``) wait for the one that compiles, then load the cache. The machine code is the
 same whichever process compiles it (the same source and types). Nothing of this runs
 when the kernel is already cached, with ``NUMBA_DISABLE_JIT`` or on one core.
+
+The helper is sent nothing: the kernel's argument types do not depend on the problem
+(every input is a C-contiguous array of a fixed dtype and dimension, or a fixed
+scalar: :data:`INPUT_TYPES`), so it compiles for :func:`example_inputs`, and loads the
+kernel and this module by path without importing ``vbi_backends`` (~1 s less on the
+path that the first run waits for).
 """
 
 from __future__ import annotations
@@ -18,7 +24,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
-import pickle
 import subprocess
 import sys
 import tempfile
@@ -26,11 +31,52 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["prepare_run", "signatures"]
+__all__ = ["INPUT_TYPES", "example_inputs", "prepare_run", "signatures"]
 
-_CHILD = ("import pickle, sys\n"
-          "from vbi_backends.backends import _solver_kernel as k\n"
-          "k.correct_stage.compile(pickle.load(sys.stdin.buffer))\n")
+#: The helper: loads the kernel (argv[1]) and this module (argv[2]) by path under their
+#: own names (the names numba's cache records), without importing ``vbi_backends``
+#: (~1 s), and compiles ``correct_stage`` for :func:`example_inputs`.
+_CHILD = ("import importlib.util, sys\n"
+          "def load(name, path):\n"
+          "    spec = importlib.util.spec_from_file_location(name, path)\n"
+          "    mod = importlib.util.module_from_spec(spec)\n"
+          "    sys.modules[name] = mod\n"
+          "    spec.loader.exec_module(mod)\n"
+          "    return mod\n"
+          "k = load('vbi_backends.backends._solver_kernel', sys.argv[1])\n"
+          "c = load('vbi_backends.backends._compile', sys.argv[2])\n"
+          "k.correct_stage.compile(c.signatures(k, *c.example_inputs(k))['correct_stage'])\n")
+
+#: The kernel's inputs, field by field: ``f``/``i``/``b`` (float64 / int64 / bool) and
+#: the number of dimensions of a C-contiguous array, or ``f``/``i``/``b`` alone for a
+#: scalar (``Params``). Every simulation's inputs have these types (a test checks it
+#: on real inputs), so the helper can compile for them without being sent any.
+INPUT_TYPES: dict[str, str] = {
+    "Deck": "f2 i1 i1 f1 i1 i1 f1 i1 i1 f1",
+    "Rows": "i1 i1 f1 i1 i1 f1 i1 i1 f1 i1 i1 f1",
+    "Vehicles": "f2 f2 f2 f2 f2 f2 f1 f1 f1 b1 f3 f3 f2",
+    "Params": "f f f f i b b b",
+    "State": "f2 f2 f2 f2 f2 f2 f2 b2 f2 b1",
+    "Influence": "f2 i1 f3",
+    "Outputs": "f3 f3 f3 b3 f3 f3 f3 i2",
+}
+_DTYPES = {"f": "float64", "i": "int64", "b": "bool"}
+_SCALARS: dict[str, Any] = {"f": 0.0, "i": 0, "b": False}
+
+
+def example_inputs(kern: Any) -> tuple[Any, ...]:
+    """``(dk, rows, veh, prm, st, infl, out)``: kernel inputs of the types of
+    :data:`INPUT_TYPES` (empty arrays; for their numba types only, never run)."""
+    import numpy as np
+
+    def field(code: str) -> Any:
+        if len(code) == 1:
+            return _SCALARS[code]
+        return np.zeros((0,) * int(code[1:]), dtype=_DTYPES[code[0]])
+
+    return tuple(getattr(kern, name)(*(field(c) for c in INPUT_TYPES[name].split()))
+                 for name in ("Deck", "Rows", "Vehicles", "Params", "State", "Influence",
+                              "Outputs"))
 
 
 def _cores() -> int:
@@ -84,21 +130,15 @@ def _lock(kern: Any) -> Iterator[None]:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _helper(sig: tuple[Any, ...]) -> subprocess.Popen[bytes] | None:
-    """A Python process compiling ``correct_stage`` for ``sig`` into numba's cache."""
-    root = str(Path(__file__).resolve().parents[2])
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+def _helper(kern: Any) -> subprocess.Popen[bytes] | None:
+    """A Python process compiling ``correct_stage`` for :func:`example_inputs` into
+    numba's cache (None if it cannot start)."""
     try:
-        proc = subprocess.Popen([sys.executable, "-c", _CHILD], stdin=subprocess.PIPE,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                env=env)
-        assert proc.stdin is not None
-        proc.stdin.write(pickle.dumps(sig))
-        proc.stdin.close()
-    except (OSError, pickle.PicklingError):
+        return subprocess.Popen([sys.executable, "-c", _CHILD, kern.__file__, __file__],
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+    except OSError:
         return None
-    return proc
 
 
 def signatures(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl: Any,
@@ -151,9 +191,13 @@ def prepare_run(kern: Any, dk: Any, rows: Any, veh: Any, prm: Any, st: Any, infl
         if _cached(kern.run, sigs["run"]):
             return
         stage = sigs["correct_stage"]
-        proc = None if _cached(kern.correct_stage, stage) else _helper(stage)
+        # the helper compiles for the example inputs' types: these inputs' (a test checks)
+        same = stage == signatures(kern, *example_inputs(kern))["correct_stage"]
+        proc = None if not same or _cached(kern.correct_stage, stage) else _helper(kern)
         try:
-            for name in ("workspace", "begin_stage", "predict_stage", "band_solve",
+            # begin_stage first: it compiles sample and record, which the helper's
+            # stage also calls and then loads from the cache (~1 s less on its path)
+            for name in ("begin_stage", "predict_stage", "workspace", "band_solve",
                          "band_solve_multi"):
                 getattr(kern, name).compile(sigs[name])
             if proc is not None:
