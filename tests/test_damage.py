@@ -62,6 +62,25 @@ def test_whole_girder_loss_matches_first_order_perturbation(deck, alpha):
     np.testing.assert_allclose(exact, first, rtol=0.05)
 
 
+@pytest.mark.parametrize("bearing_offset", [None, 0.5])
+def test_element_stiffness_is_the_decks_own_with_tied_bearings(bearing_offset):
+    # K = tie^T (sum of element matrices + bearing springs) tie: K - K_e(all) is the
+    # bearings' part, positive semi-definite. With bearing_offset the bearings' u is tied
+    # to theta_y; element terms on tied DOFs dropped instead of moved made K - K_e
+    # indefinite (min eigenvalue -0.36 max|K|) and a 10 % deck loss had a negative
+    # eigenvalue. Round-off bound: n eps max|K| (n = 594 DOFs)
+    br = vbi.bridges.girder_bridge(mesh=(10, 8), bearing_offset=bearing_offset)
+    assert (br.tie is not None) == (bearing_offset is not None)
+    k = br.K.toarray()
+    ke = damage.element_stiffness(br, part="all").toarray()
+    scale = np.abs(k).max()
+    assert np.linalg.eigvalsh(k - ke).min() >= -k.shape[0] * np.finfo(float).eps * scale
+    # a whole-girder loss: the first-order shift within 5 %, as on the untied deck
+    ke1 = damage.element_stiffness(br, part="girders", girder_index=1)
+    exact, first = _shift(br, damage.girder(br, 0.05, 1), ke1, 0.05, 4)
+    np.testing.assert_allclose(exact, first, rtol=0.05)
+
+
 def test_local_loss_perturbation_error_is_second_order(deck):
     # a girder segment or a beam segment: the curvature concentrates in the soft region,
     # so first-order error / shift grows linearly with alpha (second-order error);

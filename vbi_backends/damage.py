@@ -128,13 +128,22 @@ def _inside(c: np.ndarray, box: tuple[float, float]) -> np.ndarray:
 
 
 def _assemble_free(edofs: np.ndarray, mats: np.ndarray, free_index: np.ndarray,
-                   n_free: int) -> sp.csr_matrix:
+                   n_free: int, tie: sp.csr_matrix | None = None) -> sp.csr_matrix:
     """Element matrices ``mats`` (ne, d, d) on full DOFs ``edofs`` (ne, d), restricted to
-    the free DOFs (constrained rows and columns dropped), symmetrised."""
+    the free DOFs (constrained rows and columns dropped), symmetrised. With a ``tie``
+    (mesh DOFs from free DOFs, :attr:`~vbi_backends.bridges.deck.DeckBridge.tie`), the
+    element terms on tied DOFs go to the free DOFs they follow: ``tie^T K_e tie``, as the
+    deck's own ``K`` was built."""
     if edofs.shape[0] == 0:
         return sp.csr_matrix((n_free, n_free))
-    f = free_index[edofs]
     d = edofs.shape[1]
+    if tie is not None:
+        k = sp.coo_matrix((mats.ravel(), (np.repeat(edofs, d, axis=1).ravel(),
+                                          np.tile(edofs, (1, d)).ravel())),
+                          shape=(tie.shape[0], tie.shape[0])).tocsr()
+        k = (tie.T @ k @ tie).tocsr()
+        return ((k + k.T) * 0.5).tocsr()
+    f = free_index[edofs]
     rows = np.repeat(f, d, axis=1).ravel()
     cols = np.tile(f, (1, d)).ravel()
     keep = (rows >= 0) & (cols >= 0)
@@ -174,7 +183,7 @@ def _deck_shells(br: DeckBridge, x, y) -> sp.csr_matrix:
                            m["mass"] == "lumped", m["drilling"], m["rotary_inertia"])
     d = br.dofs_per_node
     edofs = (d * quads[:, :, None] + np.arange(d)).reshape(-1, 4 * d)
-    return _assemble_free(edofs, ke, br.free_index, br.n_dof)
+    return _assemble_free(edofs, ke, br.free_index, br.n_dof, br.tie)
 
 
 def _girder_elements(br: DeckBridge, x, y, index: int | None
@@ -213,7 +222,7 @@ def _deck_girders(br: DeckBridge, x, y, index: int | None) -> sp.csr_matrix:
                     lumped=m["mass"] == "lumped", rotary_inertia=m["rotary_inertia"])
     edofs = np.concatenate([6 * ni[:, None] + np.arange(6), 6 * (ni + 1)[:, None] + np.arange(6)],
                            axis=1)
-    return _assemble_free(edofs, ke, br.free_index, br.n_dof)
+    return _assemble_free(edofs, ke, br.free_index, br.n_dof, br.tie)
 
 
 def element_stiffness(bridge: Bridge, x: Any = None, y: Any = None, part: str = "all",
