@@ -44,15 +44,20 @@ def _interrupt(prog: str, module: str, args: list[str], cwd: Path,
 @pytest.mark.parametrize("delay", [0.05, 1.5])
 @pytest.mark.parametrize(("prog", "module", "args"), [
     ("vbi", "vbi_backends.cli", ["study", "-o", "out"]),
-    ("roadsurf", "roadsurf.cli", ["surface", "--length", "20000", "--width", "8",
-                                  "--dx", "0.02", "--dy", "0.02", "-o", "s.npz"]),
+    # a 30 km harmonic profile: about a minute of work in small memory (a command that
+    # a memory guard refuses at once would end before the signal once imports are fast)
+    ("roadsurf", "roadsurf.cli", ["profile", "--method", "harmonic", "--length", "30000",
+                                  "--dx", "0.05", "-o", "s.npz"]),
 ])
 def test_ctrl_c_exits_130_with_one_line(tmp_path, prog, module, args, delay):
     res = _interrupt(prog, module, args, tmp_path, delay)
     assert res.returncode == 130, res.stderr
     assert "Traceback" not in res.stderr
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
-    assert lines[-1] == f"{prog}: interrupted", res.stderr
+    # still importing: the hook's line; already in the command: the command's own line
+    # (``vbi study: interrupted; finished tasks are saved ...``)
+    assert lines[-1] == f"{prog}: interrupted" or (
+        lines[-1].startswith(f"{prog} ") and ": interrupted" in lines[-1]), res.stderr
     assert not (tmp_path / "s.npz").exists()
 
 
