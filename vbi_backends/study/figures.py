@@ -232,38 +232,50 @@ def _histograms(study: Study, rows: Rows, summary: list[dict[str, Any]]) -> Any:
     return fig
 
 
+def _paired_panels(study: Study, summary: list[dict[str, Any]], metric: str | None,
+                   across: str) -> Any:
+    """Paired differences of ``metric`` against the reference of ``across``, or None.
+
+    ``across = "description"``: one panel per backend, a series per other road description
+    (summary columns ``diff_*``); ``"backend"``: one panel per road description, a series
+    per other backend (``bdiff_*``).
+    """
+    if across == "description":
+        series, panels, ref, prefix, where = (study.descriptions, study.backends,
+                                              study.reference, "diff", "backend")
+    else:
+        series, panels, ref, prefix, where = (study.backends, study.descriptions,
+                                              study.reference_backend, "bdiff", "road")
+    if metric is None or not [s for s in series if s != ref]:
+        return None
+    fig, axes = _grid_fig(len(panels))
+    cols = _colors(len(series))
+    for ax, p in zip(axes, panels):
+        for s, c in zip(series, cols):
+            if s != ref:
+                b, d = (p, s) if across == "description" else (s, p)
+                _paired_errorbar(ax, summary, metric, b, d, prefix, c, f"{s} - {ref}")
+        _paired_axes(ax, f"{where}: {p}", metric)
+    return fig
+
+
 def _paired(study: Study, rows: Rows, summary: list[dict[str, Any]]) -> Any:
     """Paired differences against the reference description, one panel per backend."""
-    m = _daf_metric(study)
-    if m is None or not [d for d in study.descriptions if d != study.reference]:
-        return None
-    fig, axes = _grid_fig(len(study.backends))
-    cols = _colors(len(study.descriptions))
-    for ax, b in zip(axes, study.backends):
-        for d, c in zip(study.descriptions, cols):
-            if d != study.reference:
-                _paired_errorbar(ax, summary, m, b, d, "diff", c, f"{d} - {study.reference}")
-        _paired_axes(ax, f"backend: {b}", m)
-    fig.suptitle(f"paired difference vs '{study.reference}' with "
-                 f"{study.confidence:.0%} confidence interval")
+    fig = _paired_panels(study, summary, _daf_metric(study), "description")
+    if fig is not None:
+        fig.suptitle(f"paired difference vs '{study.reference}' with "
+                     f"{study.confidence:.0%} confidence interval")
     return fig
 
 
 def _backends_paired(study: Study, rows: Rows, summary: list[dict[str, Any]]) -> Any:
     """Model fidelity: paired differences against the reference backend, one panel per
     road description."""
-    m, rb = _daf_metric(study), study.reference_backend
-    if m is None or not [b for b in study.backends if b != rb]:
-        return None
-    fig, axes = _grid_fig(len(study.descriptions))
-    cols = _colors(len(study.backends))
-    for ax, d in zip(axes, study.descriptions):
-        for b, c in zip(study.backends, cols):
-            if b != rb:
-                _paired_errorbar(ax, summary, m, b, d, "bdiff", c, f"{b} - {rb}")
-        _paired_axes(ax, f"road: {d}", m)
-    fig.suptitle(f"model fidelity: paired difference vs backend '{rb}' with "
-                 f"{study.confidence:.0%} confidence interval")
+    fig = _paired_panels(study, summary, _daf_metric(study), "backend")
+    if fig is not None:
+        fig.suptitle(f"model fidelity: paired difference vs backend "
+                     f"'{study.reference_backend}' with {study.confidence:.0%} confidence "
+                     "interval")
     return fig
 
 
