@@ -2,7 +2,8 @@
 
 ``vbi study`` of the built-in demo study from an empty folder, with an empty numba cache
 (``NUMBA_CACHE_DIR`` a new temporary folder: every kernel is compiled, as after an
-install), then again with that cache filled (a new empty output folder). Wall time and
+install), then again with that cache filled (a new empty output folder); ``--repeats``
+pairs (default 3), reported as median and range. Wall time and
 CPU time (this process's children: the ``vbi`` process, its workers and the compile
 helper) of each, and the load average before the runs (the machine is shared: wall
 times at a load above the core count are longer than on an idle machine, CPU times
@@ -11,8 +12,10 @@ are not). Replaces its section of ``benchmarks/RESULTS.md``.
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -41,29 +44,42 @@ def _study(cwd: Path, cache: Path) -> tuple[float, float]:
     return time.perf_counter() - t0, _children_cpu() - cpu0
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="cold + warm pairs, each with a new empty numba cache (default 3)")
+    args = ap.parse_args(argv)
     load = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        cache, cold, warm = Path(tmp, "cache"), Path(tmp, "cold"), Path(tmp, "warm")
-        for p in (cache, cold, warm):
-            p.mkdir()
-        cold_wall, cold_cpu = _study(cold, cache)
-        warm_wall, warm_cpu = _study(warm, cache)
+    cold, warm = [], []
+    for _ in range(max(1, args.repeats)):
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = [Path(tmp, n) for n in ("cache", "cold", "warm")]
+            for p in paths:
+                p.mkdir()
+            cold.append(_study(paths[1], paths[0]))
+            warm.append(_study(paths[2], paths[0]))
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     publish([
         START,
         "## First run of the main job (`bench_first_run.py`)",
         "",
         f"`vbi study` (the built-in demo, 96 crossings) from an empty folder on {cores} "
-        f"cores, load average {load:.1f} before the runs.",
+        f"cores, load average {load:.1f} before the runs; {len(cold)} repeats, each with a "
+        "new empty numba cache: median (range).",
         "",
         "| numba cache | wall (s) | CPU (s) |",
         "|---|---:|---:|",
-        f"| empty (first run after an install) | {cold_wall:.1f} | {cold_cpu:.1f} |",
-        f"| filled (every later run) | {warm_wall:.1f} | {warm_cpu:.1f} |",
+        f"| empty (first run after an install) | {_cell(cold, 0)} | {_cell(cold, 1)} |",
+        f"| filled (every later run) | {_cell(warm, 0)} | {_cell(warm, 1)} |",
         END,
     ], START, END)
     return 0
+
+
+def _cell(runs: list[tuple[float, float]], i: int) -> str:
+    """Median (min-max) of column ``i`` of ``runs``, s."""
+    v = sorted(r[i] for r in runs)
+    return f"{statistics.median(v):.1f} ({v[0]:.1f}-{v[-1]:.1f})" if len(v) > 1 else f"{v[0]:.1f}"
 
 
 if __name__ == "__main__":
