@@ -24,6 +24,9 @@ def lru_lookup(cache: dict[Any, Any], key: Hashable, build: Callable[[], Any], *
     cache : dict
         The cache, least recently used first (updated in place).
     key : hashable
+        An immutable value (numbers, strings, bytes, tuples of them): a key whose hash
+        changed while cached could no longer be found or evicted. Take a snapshot of
+        a mutable object (:meth:`roadsurf.RoadPSD.state_key`, a matrix digest).
     build : callable
         ``build() -> value`` on a miss (never ``None``).
     nbytes : callable

@@ -242,13 +242,28 @@ class RoadPSD(ABC):
     n_min: float
     n_max: float
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Keep the base's equality and hash (type and attribute values) on subclasses.
+
+        ``@dataclass`` replaces ``__eq__`` by a comparison of its fields and sets
+        ``__hash__ = None`` unless the class itself defines them: a dataclass spectrum
+        would be unhashable, and every cache keyed by the spectrum would fail. The
+        inherited ones are written into each subclass, which dataclass then keeps; a
+        subclass that defines either itself keeps its own.
+        """
+        super().__init_subclass__(**kwargs)
+        for name in ("__eq__", "__hash__"):
+            if name not in cls.__dict__:
+                setattr(cls, name, getattr(cls, name))
+
     def _set_band(self, n_min: float, n_max: float) -> None:
         n_min = check_positive("n_min", n_min, allow_zero=True)
         n_max = check_positive("n_max", n_max, allow_inf=True)
         if not n_min < n_max:
             raise ValueError(f"n_min must be < n_max; got n_min={n_min}, n_max={n_max}")
-        self.n_min = n_min
-        self.n_max = n_max
+        # object.__setattr__: a frozen dataclass spectrum sets its band in __post_init__
+        object.__setattr__(self, "n_min", n_min)
+        object.__setattr__(self, "n_max", n_max)
 
     @abstractmethod
     def _shape(self, n: np.ndarray) -> np.ndarray:
@@ -437,6 +452,16 @@ class RoadPSD(ABC):
         return np.log(g)
 
     # ------------------------------------------------------------ state
+    def state_key(self) -> tuple[Any, ...]:
+        """The spectrum's type and attribute values as a hashable snapshot, a cache key.
+
+        Equal spectra have equal keys; a later change of an attribute (a float set
+        again, an array edited in place) does not change a key taken before, so a
+        cache keyed by it can neither return the old value for the new spectrum nor
+        lose track of the entry (as a key holding the spectrum itself would).
+        """
+        return self._state_key()
+
     def _state_key(self) -> tuple[Any, ...]:
         """Type and attribute values (caches excluded): the basis of ==, hash and caches."""
         try:

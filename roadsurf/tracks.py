@@ -729,7 +729,8 @@ def surface_strip(psd: RoadPSD, offsets: Any, length: float, dx: float, *,
         xe = np.empty((ye.size, grid.nf), dtype=complex)
         for j in range(ye.size):
             xe[j] = spectral_noise(res["rng"], grid.nf, amplitudes)
-        key = (psd, float(length), float(dx), yw.tobytes(), ye.tobytes(), meta["n_outer"])
+        key = (psd.state_key(), float(length), float(dx), yw.tobytes(), ye.tobytes(),
+               meta["n_outer"])
         m, sq = _strip_factor(key, lambda: _conditional_factor(
             yw, ye, big_l, _bin_coherence(psd, grid, "isotropic", None, n_outer)))
         ce = (np.einsum("fik,kf->if", m, res["xis"])

@@ -3,6 +3,7 @@ quadrature, TabulatedPSD interpolation, estimate_psd scaling, classify, bad inpu
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -312,6 +313,65 @@ def test_tabulation_is_built_once_and_follows_mutation():
     t2 = p.piecewise()
     assert t2 is not t1
     np.testing.assert_allclose(t2.c, 2 * t1.c, rtol=1e-12)
+
+
+@dataclasses.dataclass
+class _DataSmooth(rs.RoadPSD):
+    """_Smooth written as a dataclass (a user's natural form of a parametric spectrum)."""
+
+    gd0: float = 256e-6
+    nc: float = 0.05
+
+    def __post_init__(self):
+        self._set_band(0.011, 2.83)
+
+    def _shape(self, n):
+        return self.gd0 * (0.1**2 + self.nc**2) / (n**2 + self.nc**2)
+
+
+@dataclasses.dataclass(frozen=True)
+class _FrozenSmooth(rs.RoadPSD):
+    """The same, frozen: its band is set in __post_init__ too."""
+
+    gd0: float = 256e-6
+    nc: float = 0.05
+
+    __post_init__ = _DataSmooth.__post_init__
+    _shape = _DataSmooth._shape
+
+
+def test_dataclass_spectrum_keeps_value_equality_and_runs_every_cached_path():
+    # @dataclass drops the hash of a class with an __eq__ of its own making: before, every
+    # cache keyed by the spectrum failed with "unhashable type" (tracks, surfaces)
+    p, f, ref = _DataSmooth(), _FrozenSmooth(), _Smooth()
+    assert p == _DataSmooth() and hash(p) == hash(_DataSmooth()) and p != _DataSmooth(nc=0.06)
+    assert p != ref and f.band == (0.011, 2.83) and f.with_band(0.02, 2.0).band == (0.02, 2.0)
+    assert len({p, _DataSmooth(), f, ref}) == 3
+    # same _shape and band as _Smooth: the same code path gives the same bits (one machine)
+    for q in (p, f):
+        for coh in ("isotropic", "surface"):
+            a = rs.tracks(q, [-0.9, 0.9], 60.0, 0.05, coherence=coh, seed=3)
+            b = rs.tracks(ref, [-0.9, 0.9], 60.0, 0.05, coherence=coh, seed=3)
+            np.testing.assert_array_equal(a.z, b.z)
+        np.testing.assert_array_equal(
+            rs.surface_strip(q, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3).z,
+            rs.surface_strip(ref, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3).z)
+        np.testing.assert_array_equal(rs.surface(q, 20.0, 2.0, 0.1, seed=3).z,
+                                      rs.surface(ref, 20.0, 2.0, 0.1, seed=3).z)
+    # a changed field is another spectrum: nothing cached under the old value is reused
+    # (coherence depends on the shape; the strip factors are keyed by psd.state_key())
+    g = _DataSmooth()
+    rs.surface_strip(g, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3)
+    g.nc = 0.2
+    np.testing.assert_array_equal(
+        rs.surface_strip(g, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3).z,
+        rs.surface_strip(_DataSmooth(nc=0.2), [-0.9, 0.9], 40.0, 0.05, half_width=0.15,
+                         seed=3).z)
+    # and the entry taken before the change is evicted like any other (the strip cache
+    # holds 4: five more strips push it out; a key holding the spectrum itself changed
+    # its hash with the field and raised KeyError here)
+    for length in (20.0, 22.0, 24.0, 26.0, 28.0):
+        rs.surface_strip(g, [-0.9, 0.9], length, 0.05, half_width=0.15, seed=3)
 
 
 def test_builtin_segments_are_exact():
