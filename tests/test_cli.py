@@ -58,6 +58,33 @@ def test_profile_end_to_end(cwd, capsys):
         assert (cwd / f"re_{kind}.svg").read_text().lstrip().startswith("<?xml")
 
 
+@pytest.mark.parametrize("suffix", [".npz", ".crg"])
+def test_plot_draws_the_surface_file_roadsurf_surface_wrote(cwd, capsys, monkeypatch, suffix):
+    # the previous step's file: 'roadsurf psd' points a surface to 'roadsurf plot', which
+    # refused .crg and read a surface NPZ as columns
+    if suffix == ".crg":
+        pytest.importorskip("pyopencrg")
+    code, _, err = run(capsys, "surface", "--class", "C", "--length", "30", "--width", "3",
+                       "--dx", "0.1", "--seed", "4", "-o", f"road{suffix}")
+    assert code == 0, err
+    s = rs.read_road(cwd / f"road{suffix}")
+    import roadsurf.plot as rplot
+
+    drawn = []
+    monkeypatch.setattr(rplot, "save_figure", lambda fig, path: drawn.append(fig))
+    for kind, n_axes in (("summary", 3), ("profile", 2), ("psd", 1)):
+        drawn.clear()
+        code, out, err = run(capsys, "plot", f"road{suffix}", "-o", f"{kind}.png",
+                             "--kind", kind)
+        assert code == 0, err
+        (fig,) = drawn
+        assert len(fig.axes) == n_axes and f"wrote {kind}.png" in out   # colour bar: 1 axes
+        if kind != "psd":   # the plan view shows the file's heights, mm
+            np.testing.assert_array_equal(fig.axes[0].images[0].get_array(), s.z * 1e3)
+    code, _, err = run(capsys, "psd", f"road{suffix}")
+    assert code == 2 and "'roadsurf plot' shows a surface" in err
+
+
 def test_profile_without_output_writes_nothing(cwd, capsys):
     code, out, err = run(capsys, "profile", "--length", "50", "--dx", "0.1", "--seed", "2")
     assert code == 0, err

@@ -1,31 +1,39 @@
-"""``roadsurf plot``: redraw the figure of a saved profile or set of wheel tracks."""
+"""``roadsurf plot``: redraw the figure of a saved profile, set of wheel tracks or surface."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from ..files import read_columns
+from ..files import SURFACE_FORMATS, read_columns
+from ..io import is_surface_file, read_road
 from ..paths import atomic_path
 from ..profiles import Profile
+from ..surface import Surface
 from ._common import check_plot_path
 
 NAME = "plot"
-HELP = """Plot a saved profile or wheel tracks (.csv, .npz or .json).
+HELP = """Plot a saved profile, wheel tracks (.csv, .npz, .json, .erd) or surface (.crg, .npz).
 
 A file with columns x_m,z_m is a profile; x_m,z0_m,z1_m,... are tracks (one
-line each, labelled with the '# offsets_m' metadata when present).
+line each, labelled with the '# offsets_m' metadata when present); an OpenCRG
+file or an NPZ with arrays x_m,y_m,z_m is a 2D surface (what 'roadsurf surface'
+writes: the same figure as its --plot).
 --kind summary (default): heights and their PSD over the ISO class bands;
-profile: heights only; psd: the PSD panel only.
+profile: heights only (a surface: its plan view); psd: the PSD panel only (a
+surface: its centre line).
 
 example:
   roadsurf plot profile.csv -o profile.png --kind summary
+  roadsurf plot road.crg -o road.png
 """
 
 
 def register(parser: argparse.ArgumentParser) -> None:
     """Add the ``plot`` options."""
-    parser.add_argument("input", type=Path, help="profile or tracks file (.csv, .npz, .json)")
+    parser.add_argument("input", type=Path,
+                        help="profile or tracks file (.csv, .npz, .json, .erd) or surface "
+                             "(.crg, .npz)")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="figure file (.png, .pdf, .svg, ...)")
     parser.add_argument("--kind", choices=("summary", "profile", "psd"), default="summary",
@@ -57,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
     from ..plot import new_figure, plot_profile, plot_psd, save_figure
 
     check_plot_path(args.output, "-o/--output")
+    if args.input.suffix.lower() in SURFACE_FORMATS and is_surface_file(args.input):
+        return _plot_surface(args, read_road(args.input))
     lines = load_lines(args.input)
     many = len(lines) > 1
     if args.kind == "summary":
@@ -77,6 +87,28 @@ def run(args: argparse.Namespace) -> int:
         cls = getattr(lines[0][1].psd, "road_class", None)
         axes[0].set_title(f"{len(lines)} tracks" + (f", ISO 8608 class {cls}" if cls else ""),
                           fontsize="medium")
+    with atomic_path(args.output, "-o/--output") as tmp:
+        save_figure(fig, tmp)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _plot_surface(args: argparse.Namespace, s: Surface) -> int:
+    """Draw a surface: the figure of ``roadsurf surface --plot`` (summary), its plan view
+    (profile) or the PSD of its centre line (psd)."""
+    from ..plot import (
+        new_figure,
+        plot_surface,
+        plot_surface_psd,
+        plot_surface_summary,
+        save_figure,
+    )
+
+    if args.kind == "summary":
+        fig = plot_surface_summary(s)
+    else:
+        fig, ax = new_figure(figsize=(9.0, 4.0) if args.kind == "profile" else (7.0, 4.0))
+        (plot_surface if args.kind == "profile" else plot_surface_psd)(s, ax=ax)
     with atomic_path(args.output, "-o/--output") as tmp:
         save_figure(fig, tmp)
     print(f"wrote {args.output}")

@@ -11,10 +11,19 @@ sits below them; nothing below imports this package. See docs/profiles.md.
 from __future__ import annotations
 
 from .crg import read_crg, read_surface, write_crg, write_surface
-from .road import ROAD_FORMATS, read_profile, read_road, read_tracks, write_profile, write_tracks
+from .road import (
+    ROAD_FORMATS,
+    is_surface_file,
+    read_profile,
+    read_road,
+    read_tracks,
+    write_profile,
+    write_tracks,
+)
 
 __all__ = [
     "ROAD_FORMATS",
+    "is_surface_file",
     "read_crg",
     "read_profile",
     "read_road",

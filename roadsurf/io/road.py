@@ -24,8 +24,8 @@ from ..profiles import Profile
 from ..surface import Surface
 from ..tracks import Tracks
 
-__all__ = ["ROAD_FORMATS", "read_profile", "read_road", "read_tracks", "write_profile",
-           "write_tracks"]
+__all__ = ["ROAD_FORMATS", "is_surface_file", "read_profile", "read_road", "read_tracks",
+           "write_profile", "write_tracks"]
 
 #: Every suffix :func:`read_road` reads.
 ROAD_FORMATS = tuple(dict.fromkeys(FORMATS + SURFACE_FORMATS))
@@ -76,6 +76,27 @@ def read_tracks(path: str | os.PathLike[str], *, offsets: Any = None,
 # Any road file
 # ----------------------------------------------------------------------------
 
+def is_surface_file(path: str | os.PathLike[str], *, fmt: str | None = None) -> bool:
+    """Whether :func:`read_road` reads ``path`` as a :class:`~roadsurf.Surface`.
+
+    An OpenCRG file (``.crg``), or an NPZ holding the arrays ``y_m`` and ``z_m`` and no
+    track column ``z0_m``; anything else is a profile or tracks file (or refused by
+    :func:`read_road`). Only the NPZ's array names are read.
+
+    Raises
+    ------
+    ValueError
+        Unknown suffix, or a missing or unreadable file (as :func:`read_road`).
+    """
+    kind = check_suffix(path, ROAD_FORMATS, fmt=fmt)
+    if kind == ".crg":
+        return True
+    if kind != ".npz":
+        return False
+    names = set(npz_names(check_input_path(path)))
+    return {"y_m", "z_m"} <= names and "z0_m" not in names
+
+
 def read_road(path: str | os.PathLike[str], *, offsets: Any = None,
               fmt: str | None = None) -> Profile | Tracks | Surface:
     """Read any road file roadsurf writes and return its type.
@@ -115,12 +136,8 @@ def read_road(path: str | os.PathLike[str], *, offsets: Any = None,
     """
     kind = check_suffix(path, ROAD_FORMATS, fmt=fmt)
     p = check_input_path(path)
-    if kind == ".crg":
+    if is_surface_file(p, fmt=kind):
         return Surface.load(p, fmt=kind)
-    if kind == ".npz":
-        names = npz_names(p)
-        if {"y_m", "z_m"} <= set(names) and "z0_m" not in names:
-            return Surface.load(p, fmt=kind)
     c = read_columns(p, fmt=kind)
     if "z0_m" in c.columns:
         return Tracks.from_columns(c, offsets)
