@@ -310,14 +310,13 @@ class Tracks(SampledRoad):
 # Coherence on the FFT bins
 # ----------------------------------------------------------------------------
 
-@functools.lru_cache(maxsize=1024)
-def _iso_table(psd: RoadPSD, b: float,
-               n_outer: float) -> tuple[tuple[float, ...], tuple[CubicSpline, ...]]:
-    """Cubic-spline tables of the isotropic coherence for one separation ``b``.
+def _iso_nodes(psd: RoadPSD, b: float, n_outer: float) -> list[np.ndarray]:
+    """Spline nodes (cycles/m) of each piece of :func:`_iso_table`, split at the kinks.
 
-    Cached by the spectrum itself (equality and hash by type and attribute
-    values, :class:`~roadsurf.psd.RoadPSD`), split at its kinks
-    (``psd.kinks()``; none for a smooth user ``_shape``).
+    Stretched coordinates, s in [0, 1]: n = c - (c - a) (1 - s)^2 clusters at c (the
+    sqrt(n_max - n) behaviour); n = a (c/a)^(s^3) is log-graded and clustered at a, where
+    gamma bends sharply next to the cut at n_min (plain log spacing missed by 1.7e-5 just
+    above n_min for ISO C, 5e-4 for a 0.05-1 cycles/m band). About 120 nodes a piece at least.
     """
     lo, hi = psd.n_min, psd.n_max
     kinks = np.asarray(psd.kinks(), dtype=float)
@@ -325,21 +324,54 @@ def _iso_table(psd: RoadPSD, b: float,
     # oscillation count over the band of the outer-edge term J0(2 pi b sqrt(n_outer^2 - n^2))
     # sets the density near hi (2 b hi for the hard band n_outer = n_max; ~1 for the default)
     n_osc = 2.0 * b * (n_outer - math.sqrt(max(n_outer * n_outer - hi * hi, 0.0)))
-    breaks, splines = [], []
+    out = []
     for a, c in itertools.pairwise(knots):
-        # stretched coordinates, s in [0, 1]: n = c - (c - a) (1 - s)^2 clusters at c (the
-        # sqrt(n_max - n) behaviour); n = a (c/a)^(s^3) is log-graded and clustered at a,
-        # where gamma bends sharply next to the cut at n_min (plain log spacing missed by
-        # 1.7e-5 just above n_min for ISO C, 5e-4 for a 0.05-1 cycles/m band)
         m = int(min(max(60, 40 * n_osc * math.sqrt((c - a) / hi) + 40 * math.log(c / a)), 4000))
         s = np.linspace(0.0, 1.0, m)
         n_lin = c - (c - a) * (1.0 - s) ** 2
         n_log = a * (c / a) ** (s**3)
+        n_lin[0], n_log[-1] = a, c   # c - (c - a) and a (c/a) miss the ends by an ulp
         nodes = np.unique(np.clip(np.concatenate([n_lin, n_log]), a, c))
-        g = _coherence(psd, nodes, b, n_outer=n_outer)
-        breaks.append(a)
-        splines.append(CubicSpline(nodes, g))
+        # two nodes an ulp apart would set the spline's slope from the quadrature's
+        # round-off: next to a kink (where the quadrature's panels change) a node an ulp
+        # below it gave errors of 1.4e-5 (10 % of gamma) for a 48-point table
+        nodes = nodes[np.concatenate([[True], np.diff(nodes) > 1e-9 * (c - a)])]
+        nodes[-1] = c
+        out.append(nodes)
+    return out
+
+
+@functools.lru_cache(maxsize=1024)
+def _iso_table(psd: RoadPSD, b: float,
+               n_outer: float) -> tuple[tuple[float, ...], tuple[CubicSpline, ...]]:
+    """Cubic-spline tables of the isotropic coherence for one separation ``b``.
+
+    Cached by the spectrum itself (equality and hash by type and attribute
+    values, :class:`~roadsurf.psd.RoadPSD`), split at its kinks
+    (``psd.kinks()``; none for a smooth user ``_shape``; nodes: :func:`_iso_nodes`).
+    """
+    breaks, splines = [], []
+    for nodes in _iso_nodes(psd, b, n_outer):
+        breaks.append(float(nodes[0]))
+        splines.append(CubicSpline(nodes, _coherence(psd, nodes, b, n_outer=n_outer)))
     return tuple(breaks), tuple(splines)
+
+
+#: A spectrum of more kinks than this (a :class:`~roadsurf.TabulatedPSD` of many points,
+#: e.g. a user spectrum saved by ``to_dict``: 1024 pieces) has its coherence evaluated
+#: at the FFT bins themselves, exactly, where they are fewer than the table's nodes (the
+#: table splits at every kink, ~120 nodes a piece or more: minutes a separation at 1024 pieces,
+#: against ~1 s at the 282 bins of a 100 m road).
+DIRECT_KINKS = 32
+
+
+@functools.lru_cache(maxsize=64)
+def _iso_direct(psd: RoadPSD, b: float, n_outer: float, n_bytes: bytes) -> np.ndarray:
+    """The isotropic coherence at the frequencies ``np.frombuffer(n_bytes)`` (cycles/m),
+    read-only; cached by the spectrum, separation, outer band and frequencies."""
+    g = _coherence(psd, np.frombuffer(n_bytes), b, n_outer=n_outer)
+    g.setflags(write=False)
+    return g
 
 
 def separation_key(b: float) -> float:
@@ -358,7 +390,16 @@ def separation_key(b: float) -> float:
 
 def _iso_on_bins(psd: RoadPSD, n: np.ndarray, b: float,
                  n_outer: float | None = None) -> np.ndarray:
-    breaks, splines = _iso_table(psd, separation_key(b), outer_band(psd, n_outer))
+    """The isotropic coherence at the frequencies ``n`` (cycles/m, in the band) for the
+    separation ``b`` (m): from the spline tables, or exact where :data:`DIRECT_KINKS`
+    says so."""
+    b, outer = separation_key(b), outer_band(psd, n_outer)
+    if np.asarray(psd.kinks()).size > DIRECT_KINKS:
+        un, inv = np.unique(np.asarray(n, dtype=float), return_inverse=True)
+        if un.size < sum(nodes.size for nodes in _iso_nodes(psd, b, outer)):
+            return np.clip(_iso_direct(psd, b, outer, un.tobytes())[inv.reshape(np.shape(n))],
+                           -1.0, 1.0)
+    breaks, splines = _iso_table(psd, b, outer)
     idx = np.clip(np.searchsorted(np.asarray(breaks), n, side="right") - 1, 0, len(splines) - 1)
     out = np.empty(n.shape)
     for i, sp in enumerate(splines):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 import warnings
 
@@ -12,6 +13,7 @@ from scipy import signal
 import roadsurf as rs
 from roadsurf.coherence import coherence, fit_coherence
 from roadsurf.io import read_tracks, write_tracks
+from roadsurf.isotropic import outer_band
 from roadsurf.profiles import fft_grid
 from roadsurf.tracks import Tracks, _iso_on_bins, tracks
 
@@ -291,6 +293,46 @@ def test_isotropic_interpolation_accuracy():
         for b in (0.5, 1.83, 3.0, 8.0):
             # documented accuracy of the cubic-spline tables: 1e-6
             assert np.max(np.abs(_iso_on_bins(psd, n, b) - coherence(psd, n, b))) < 1e-6
+
+
+def test_many_kink_spectrum_coherence_at_the_bins_agrees_with_the_tables(monkeypatch):
+    # a TabulatedPSD of many points (a user spectrum saved by to_dict has 1025) has a kink
+    # at every point: its spline tables cost ~120 coherence nodes a piece (minutes a
+    # separation at 1024 pieces), so beyond DIRECT_KINKS the coherence is evaluated at
+    # the bins themselves. Both routes approximate the same gamma: the tables within
+    # their documented 1e-6 (measured 5e-12; it was 1.4e-5 right below a kink, where a
+    # node an ulp from the kink set the spline's slope), the direct route exactly
+    rt = importlib.import_module("roadsurf.tracks")   # the module (rs.tracks is the function)
+    knots = np.geomspace(0.011, 2.83, 48)
+    psd = rs.TabulatedPSD(knots, 256e-6 * (0.1**2 + 0.05**2) / (knots**2 + 0.05**2),
+                          n_min=0.011, n_max=2.83)
+    assert psd.kinks().size > rt.DIRECT_KINKS
+    n = np.clip(fft_grid(psd, 120.0, DX).n, psd.n_min, psd.n_max)
+    nodes = []
+    real = rt._coherence
+
+    def counting(p, f, b, **kw):
+        nodes.append(np.size(f))
+        return real(p, f, b, **kw)
+
+    monkeypatch.setattr(rt, "_coherence", counting)
+    rt._iso_direct.cache_clear()
+    direct = _iso_on_bins(psd, n, B)
+    assert sum(nodes) == np.unique(n).size                 # one evaluation per distinct bin
+    np.testing.assert_array_equal(direct, real(psd, np.unique(n), B)[np.searchsorted(
+        np.unique(n), n)])
+    monkeypatch.setattr(rt, "DIRECT_KINKS", 10**9)          # the table route
+    nodes.clear()
+    table = _iso_on_bins(psd, n, B)
+    assert sum(nodes) > 100 * (psd.kinks().size + 1) > np.unique(n).size
+    assert np.max(np.abs(table - direct)) < 1e-6
+    # a spectrum of few kinks keeps its tables (the built-in spectra)
+    nodes.clear()
+    monkeypatch.setattr(rt, "DIRECT_KINKS", 32)
+    rt._iso_table.cache_clear()
+    two = rs.TwoSlopePSD(road_class="C")
+    _iso_on_bins(two, n, 0.77)
+    assert sum(nodes) == sum(x.size for x in rt._iso_nodes(two, 0.77, outer_band(two, None)))
 
 
 def test_three_tracks_isotropic_matrix_is_valid():

@@ -6,7 +6,6 @@ See docs/coherence.md for the derivation and the accuracy.
 
 from __future__ import annotations
 
-import itertools
 import math
 import warnings
 from typing import Any
@@ -77,6 +76,29 @@ def _closed_form_w(psd: RoadPSD) -> float | None:
     return None
 
 
+def _panels(nn: np.ndarray, kn: np.ndarray, n_outer: float,
+            bmax: float) -> tuple[np.ndarray, np.ndarray]:
+    """Panel ends ``(lo, hi)``, each (k, panels, 1), in ``t`` (``m = n sinh t``) for the
+    frequencies ``nn`` (k,) that share the kinks ``kn`` above them: per segment between
+    kinks (and 0, the outer edge), the panel count is the largest any of them needs
+    (half an oscillation of J1 at ``bmax``, 0.5 wide in ``t``); uniform panels in each
+    frequency's own segment. Vectorised over the segments (hundreds for a tabulated
+    spectrum of many points)."""
+    bounds = np.concatenate([np.zeros((nn.size, 1)),
+                             np.arccosh(np.maximum(kn[None, :] / nn[:, None], 1.0)),
+                             np.arccosh(np.maximum(n_outer / nn, 1.0))[:, None]], axis=1)
+    ta, tb = bounds[:, :-1], bounds[:, 1:]                               # (k, segments)
+    phase = 2 * math.pi * bmax * nn[:, None] * (np.sinh(tb) - np.sinh(ta))
+    m = np.maximum(np.maximum(np.ceil(phase / math.pi).max(axis=0),
+                              np.ceil((tb - ta) / 0.5).max(axis=0)), 1).astype(int)
+    seg = np.repeat(np.arange(m.size), m)                                # panel -> segment
+    j = np.arange(seg.size) - np.repeat(np.cumsum(m) - m, m)            # panel in segment
+    d = (tb - ta)[:, seg]
+    lo = ta[:, seg] + d * (j / m[seg])[None, :]
+    hi = ta[:, seg] + d * ((j + 1) / m[seg])[None, :]
+    return lo[:, :, None], hi[:, :, None]
+
+
 def _j1_batch(iso: IsotropicSpectrum, n: np.ndarray, b: np.ndarray,
               full: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``S12(n_i, b_j)`` for in-band ``n`` (k,) and separations ``b`` (nb,) -> (k, nb).
@@ -106,21 +128,7 @@ def _j1_batch(iso: IsotropicSpectrum, n: np.ndarray, b: np.ndarray,
         for c0 in range(0, idx.size, 64):
             sel = idx[c0:c0 + 64]
             nn = n[sel]
-            t_top = np.arccosh(np.maximum(iso.n_outer / nn, 1.0))
-            bounds = [np.zeros(nn.size)]
-            bounds += [np.arccosh(np.maximum(a / nn, 1.0)) for a in kn]
-            bounds.append(t_top)
-            lo_l, hi_l = [], []
-            for ta, tb in itertools.pairwise(bounds):
-                phase = 2 * math.pi * bmax * nn * (np.sinh(tb) - np.sinh(ta))
-                m = int(max(1, np.max(np.ceil(phase / math.pi)),
-                            np.max(np.ceil((tb - ta) / 0.5))))
-                f = np.arange(m + 1) / m
-                e = ta[:, None] + (tb - ta)[:, None] * f[None, :]
-                lo_l.append(e[:, :-1])
-                hi_l.append(e[:, 1:])
-            lo = np.concatenate(lo_l, axis=1)[:, :, None]   # (kc, panels, 1)
-            hi = np.concatenate(hi_l, axis=1)[:, :, None]
+            lo, hi = _panels(nn, kn, iso.n_outer, bmax)
 
             def rule(gl: tuple[np.ndarray, np.ndarray], lo=lo, hi=hi, nn=nn) -> np.ndarray:
                 x, w = gl
