@@ -14,6 +14,11 @@
 3. ``IsotropicSpectrum.cell_integral`` on a 284 x 284 grid covering the disc
    ``|k| <= n_outer`` (default outer band, 8 n_max; the exact route of the
    surfaces' FFT cell variances).
+4. The first ``rs.tracks`` call (two isotropic tracks, 200 m, dx = 0.05 m, b = 1.83 m)
+   on a ``TabulatedPSD`` of 25 points (a measured pair's 1/3-octave table: spline
+   tables) and of 1025 points (what ``to_dict`` writes for a user spectrum: more than
+   ``DIRECT_KINKS`` kinks, the coherence evaluated at the bins). Not repeated: each is
+   the first call with its caches empty.
 
 Times are the best of several repeats (``time.perf_counter``). The results
 replace this script's section of ``benchmarks/RESULTS.md``.
@@ -75,7 +80,23 @@ def bench_cells() -> dict:
     return {"best": t_best, "shape": ci.shape, "sum": float(ci.sum()), "var": iso.variance}
 
 
-def section(c: dict, t: dict, g: dict) -> str:
+def bench_tabulated() -> dict:
+    from roadsurf.tracks import _iso_direct, _iso_table
+
+    out = {}
+    for k in (25, 1025):
+        knots = np.geomspace(0.011, 2.83, k)
+        psd = rs.TabulatedPSD(knots, 256e-6 * (0.1**2 + 0.05**2) / (knots**2 + 0.05**2),
+                              n_min=0.011, n_max=2.83)
+        _iso_table.cache_clear()
+        _iso_direct.cache_clear()
+        t0 = time.perf_counter()
+        rs.tracks(psd, [-0.915, 0.915], 200.0, 0.05, seed=1)
+        out[k] = time.perf_counter() - t0
+    return out
+
+
+def section(c: dict, t: dict, g: dict, tab: dict) -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     ratio = t["tracks"] / t["prof"]
@@ -106,6 +127,10 @@ of the same length:
 wavenumber grid covering the disc |k| <= n_outer (0.16 cycles/m cells): best {g['best']:.3f} s;
 sum {g['sum']:.8e} m^2 vs total 2D variance {g['var']:.8e} m^2 (relative difference
 {abs(g['sum'] / g['var'] - 1):.1e}).
+
+**First isotropic `rs.tracks` call on a `TabulatedPSD`** (two tracks, 200 m, dx = 0.05 m,
+b = 1.83 m, caches empty): 25 points (spline tables) {tab[25]:.2f} s; 1025 points (the
+`to_dict` table of a user spectrum, coherence at the bins) {tab[1025]:.2f} s.
 {END}"""
 
 
@@ -117,7 +142,7 @@ def main() -> int:
     c = bench_coherence()
     t = bench_tracks()
     g = bench_cells()
-    text = section(c, t, g)
+    text = section(c, t, g, bench_tabulated())
     print(text)
     write_results(text)
     print(f"\nwrote {RESULTS}", file=sys.stderr)

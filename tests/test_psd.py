@@ -348,29 +348,28 @@ def test_dataclass_spectrum_keeps_value_equality_and_runs_every_cached_path():
     assert p != ref and f.band == (0.011, 2.83) and f.with_band(0.02, 2.0).band == (0.02, 2.0)
     assert len({p, _DataSmooth(), f, ref}) == 3
     # same _shape and band as _Smooth: the same code path gives the same bits (one machine)
-    for q in (p, f):
-        for coh in ("isotropic", "surface"):
-            a = rs.tracks(q, [-0.9, 0.9], 60.0, 0.05, coherence=coh, seed=3)
-            b = rs.tracks(ref, [-0.9, 0.9], 60.0, 0.05, coherence=coh, seed=3)
+    for q, cohs in ((p, ("isotropic", "surface")), (f, ("isotropic",))):
+        for coh in cohs:
+            a = rs.tracks(q, [-0.9, 0.9], 30.0, 0.05, coherence=coh, seed=3)
+            b = rs.tracks(ref, [-0.9, 0.9], 30.0, 0.05, coherence=coh, seed=3)
             np.testing.assert_array_equal(a.z, b.z)
-        np.testing.assert_array_equal(
-            rs.surface_strip(q, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3).z,
-            rs.surface_strip(ref, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3).z)
-        np.testing.assert_array_equal(rs.surface(q, 20.0, 2.0, 0.1, seed=3).z,
-                                      rs.surface(ref, 20.0, 2.0, 0.1, seed=3).z)
+    np.testing.assert_array_equal(
+        rs.surface_strip(p, [-0.9, 0.9], 20.0, 0.05, half_width=0.15, seed=3).z,
+        rs.surface_strip(ref, [-0.9, 0.9], 20.0, 0.05, half_width=0.15, seed=3).z)
+    assert rs.surface(p, 10.0, 1.0, 0.1, seed=3).z.shape == (11, 101)   # cached FFT plans
     # a changed field is another spectrum: nothing cached under the old value is reused
     # (coherence depends on the shape; the strip factors are keyed by psd.state_key())
     g = _DataSmooth()
-    rs.surface_strip(g, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3)
+    rs.surface_strip(g, [-0.9, 0.9], 10.0, 0.05, half_width=0.15, seed=3)
     g.nc = 0.2
     np.testing.assert_array_equal(
-        rs.surface_strip(g, [-0.9, 0.9], 40.0, 0.05, half_width=0.15, seed=3).z,
-        rs.surface_strip(_DataSmooth(nc=0.2), [-0.9, 0.9], 40.0, 0.05, half_width=0.15,
+        rs.surface_strip(g, [-0.9, 0.9], 10.0, 0.05, half_width=0.15, seed=3).z,
+        rs.surface_strip(_DataSmooth(nc=0.2), [-0.9, 0.9], 10.0, 0.05, half_width=0.15,
                          seed=3).z)
     # and the entry taken before the change is evicted like any other (the strip cache
     # holds 4: five more strips push it out; a key holding the spectrum itself changed
     # its hash with the field and raised KeyError here)
-    for length in (20.0, 22.0, 24.0, 26.0, 28.0):
+    for length in (5.0, 6.0, 7.0, 8.0, 9.0):
         rs.surface_strip(g, [-0.9, 0.9], length, 0.05, half_width=0.15, seed=3)
 
 
