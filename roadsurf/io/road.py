@@ -83,6 +83,17 @@ def is_surface_file(path: str | os.PathLike[str], *, fmt: str | None = None) -> 
     track column ``z0_m``; anything else is a profile or tracks file (or refused by
     :func:`read_road`). Only the NPZ's array names are read.
 
+    Parameters
+    ----------
+    path : path-like
+        A road file (a suffix of :data:`ROAD_FORMATS`).
+    fmt : str, optional
+        Format overriding the suffix (``"npz"`` or ``".npz"``).
+
+    Returns
+    -------
+    bool
+
     Raises
     ------
     ValueError
